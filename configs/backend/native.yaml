@@ -1,0 +1,2 @@
+name: native
+num_threads: 0

@@ -1,0 +1,125 @@
+"""`legged-rl` command line: train, export, eval, list, plot.
+
+Bad input (unknown task, malformed override, missing checkpoint, a policy that does not fit a
+model, an MJCF that does not load) prints one line and exits 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_USAGE = 2
+
+
+def _cmd_train(args: argparse.Namespace) -> None:
+    from legged_rl.compose import compose_config
+    from legged_rl.train import load_run_config, train
+
+    overrides = list(args.overrides)
+    if any(o.startswith("resume=") and o.split("=", 1)[1].lower() == "true" for o in overrides):
+        run_dir = next((o.split("=", 1)[1] for o in overrides if o.startswith("run_dir=")), "")
+        if not run_dir:
+            from legged_rl.compose import UserError
+
+            raise UserError("resume=true needs run_dir=<the run to continue>")
+        # A resumed run keeps its own config; command-line overrides apply on top of it.
+        cfg = load_run_config(Path(run_dir), overrides)
+    else:
+        cfg = compose_config(overrides)
+    run_dir = train(cfg)
+    print(f"run: {run_dir}")
+
+
+def _cmd_export(args: argparse.Namespace) -> None:
+    from legged_rl.export.onnx_export import export_run
+
+    out = export_run(Path(args.run), Path(args.out) if args.out else None)
+    print(f"onnx: {out}")
+
+
+def _cmd_eval(args: argparse.Namespace) -> None:
+    from legged_rl.eval.sim2sim import EvalSettings, evaluate
+
+    policy = Path(args.policy)
+    out = Path(args.out) if args.out else policy.parent / "eval"
+    settings = EvalSettings(seed=args.seed, episodes=args.episodes, duration_s=args.duration, video=not args.no_video)
+    report = evaluate(policy, out, Path(args.model) if args.model else None, settings)
+    print(
+        f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
+        f"lin vel RMSE {report['lin_vel_rmse_mps']:.3f} m/s, yaw rate RMSE {report['yaw_rate_rmse_radps']:.3f} rad/s"
+    )
+    print(f"report: {out / 'report.json'}")
+    print(f"rollout: {report['rollout_mcap']}")
+    print(f"video: {report['video'] or report['video_note']}")
+
+
+def _cmd_list(args: argparse.Namespace) -> None:
+    from legged_rl.registry import list_tasks
+
+    for task in list_tasks():
+        print(f"{task.name}  {task.description}")
+
+
+def _cmd_plot(args: argparse.Namespace) -> None:
+    from legged_rl.logging.plot import find_run_mcap, plot_run
+
+    mcap = find_run_mcap(Path(args.run))
+    out = Path(args.out) if args.out else mcap.parent / "plots"
+    for path in plot_run(mcap, out):
+        print(path)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="legged-rl", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train", help="train a task: legged-rl train task=<name> [key=value ...]")
+    p.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. num_envs=256 max_iterations=100")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("export", help="export a run's policy to ONNX with its metadata contract")
+    p.add_argument("run", help="run folder")
+    p.add_argument("--out", help="output .onnx path (default RUN/policy.onnx)")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("eval", help="sim2sim: run an exported policy in plain MuJoCo and report")
+    p.add_argument("policy", help="exported .onnx policy")
+    p.add_argument("--model", help="MJCF to evaluate on (default: the training model)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--duration", type=float, default=20.0, help="seconds per episode")
+    p.add_argument("--out", help="output folder (default: next to the policy, eval/)")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.set_defaults(func=_cmd_eval)
+
+    p = sub.add_parser("list", help="list every task")
+    p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("plot", help="write PNG learning curves of a run")
+    p.add_argument("run", help="run folder or .mcap file")
+    p.add_argument("--out", help="output folder (default RUN/plots)")
+    p.set_defaults(func=_cmd_plot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from legged_rl.compose import UserError
+    from legged_rl.eval.contract import ContractError
+    from legged_rl.sim.model import ModelError
+
+    try:
+        args.func(args)
+    except (UserError, ContractError, ModelError, FileNotFoundError) as err:
+        print(f"legged-rl {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"legged-rl {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Typed configuration: every knob a user can set, with its default and a one-line docstring.
+
+Hydra composes `configs/` over these dataclasses (registered as `train_schema`), so a wrong type
+(`num_envs=abc`) or an unknown key is rejected before anything runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = REPO_ROOT / "configs"
+
+
+@dataclass
+class ObsTerm:
+    """One observation term: a named function, then `clip(value * scale, -clip, clip)`."""
+
+    name: str = MISSING
+    scale: float = 1.0
+    clip: float = 100.0
+    noise: float = 0.0
+    """Half-width of uniform noise added to the raw value in training (policy group only)."""
+
+
+@dataclass
+class CommandConfig:
+    """Velocity command generator (body frame: forward, left, yaw rate)."""
+
+    lin_vel_x: list[float] = field(default_factory=lambda: [-0.5, 1.0])
+    lin_vel_y: list[float] = field(default_factory=lambda: [-0.3, 0.3])
+    ang_vel_yaw: list[float] = field(default_factory=lambda: [-1.0, 1.0])
+    resample_s: float = 5.0
+    """Seconds between command resamples within an episode."""
+    standing_fraction: float = 0.1
+    """Fraction of resamples that command standing still."""
+
+
+@dataclass
+class RobotConfig:
+    """A robot: its MJCF, actuated joints in policy order, PD law and fall limits."""
+
+    name: str = MISSING
+    mjcf: str = MISSING
+    """Path to the training MJCF, relative to the repository root."""
+    joint_names: list[str] = MISSING
+    default_joint_pos: list[float] = MISSING
+    kp: list[float] = MISSING
+    """Position gain per joint, N·m/rad."""
+    kd: list[float] = MISSING
+    """Damping gain per joint, N·m·s/rad."""
+    torque_limit: list[float] = MISSING
+    """Torque limit per joint, N·m."""
+    action_scale: float = 0.25
+    """Joint target = default_joint_pos + action_scale * action (rad)."""
+    imu_site: str = "imu"
+    foot_sites: list[str] = field(default_factory=list)
+    init_base_height_m: float = MISSING
+    sim_dt_s: float = 0.005
+    decimation: int = 4
+    """Physics substeps per control step."""
+    min_base_height_m: float = MISSING
+    """A base below this height counts as a fall."""
+    max_tilt_rad: float = 1.0
+    """A base tilted further than this from upright counts as a fall."""
+
+
+@dataclass
+class TaskConfig:
+    """A task: which class runs it, its observations, commands and weighted reward terms."""
+
+    name: str = MISSING
+    description: str = MISSING
+    entry_point: str = MISSING
+    """`module:Class` of the task, e.g. `tasks.locomotion.velocity:VelocityTask`."""
+    episode_length_s: float = 20.0
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    policy_obs: list[ObsTerm] = field(default_factory=list)
+    critic_obs: list[ObsTerm] = field(default_factory=list)
+    rewards: dict[str, float] = field(default_factory=dict)
+    """Reward term name -> weight; the per-step reward is the weighted sum times the control dt."""
+    tracking_sigma: float = 0.25
+    """Width of the exp kernel of the velocity tracking terms, (m/s)^2."""
+    feet_air_time_target_s: float = 0.2
+    reset_joint_noise_rad: float = 0.1
+    reset_base_vel_noise: float = 0.1
+    max_qvel: float = 1000.0
+    """An env whose |qvel| exceeds this (or is not finite) is counted as exploded and reset."""
+
+
+@dataclass
+class AlgoConfig:
+    """rsl-rl-lib PPO runner settings."""
+
+    name: str = "ppo"
+    num_steps_per_env: int = 24
+    save_interval: int = 50
+    """Iterations between checkpoints."""
+    actor_hidden_dims: list[int] = field(default_factory=lambda: [128, 128, 128])
+    critic_hidden_dims: list[int] = field(default_factory=lambda: [128, 128, 128])
+    activation: str = "elu"
+    init_noise_std: float = 1.0
+    obs_normalization: bool = True
+    learning_rate: float = 1.0e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.01
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass
+class BackendConfig:
+    """Physics backend."""
+
+    name: str = "native"
+    num_threads: int = 0
+    """Worker threads; 0 uses every core."""
+
+
+@dataclass
+class TrainConfig:
+    """Top level of `legged-rl train`: the knobs everyone touches, then the config groups."""
+
+    num_envs: int = 512
+    max_iterations: int = 150
+    seed: int = 1
+    run_dir: str = ""
+    """Where the run is written; empty means runs/<task>/<timestamp>."""
+    resume: bool = False
+    """Continue the run in run_dir from its latest checkpoint."""
+    device: str = "cpu"
+    progress: bool = True
+    """Show a progress bar instead of rsl-rl's per-iteration console block."""
+    task: TaskConfig = MISSING
+    robot: RobotConfig = MISSING
+    algo: AlgoConfig = MISSING
+    backend: BackendConfig = MISSING
+
+
+def register_configs() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainConfig)

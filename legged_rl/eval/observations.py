@@ -1,0 +1,79 @@
+"""Numpy twins of the deployable observation terms, for one MuJoCo MjData (no torch).
+
+Same names and meanings as `legged_rl.envs.observations.DEPLOYABLE`; a test holds them equal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def rotate_inverse(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Express a world-frame vector in the frame of unit quaternion `quat` (w, x, y, z)."""
+    w, u = quat[0], quat[1:]
+    return vec * (2.0 * w * w - 1.0) - 2.0 * w * np.cross(u, vec) + 2.0 * u * np.dot(u, vec)
+
+
+@dataclass
+class RobotState:
+    """What the deployable terms read: root pose/velocity, mapped joints, command, last action."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    root_qpos: int
+    root_dof: int
+    joint_qpos_adr: np.ndarray
+    joint_dof_adr: np.ndarray
+    default_joint_pos: np.ndarray
+    command: np.ndarray
+    last_action: np.ndarray
+
+    @property
+    def base_quat(self) -> np.ndarray:
+        return self.qpos[self.root_qpos + 3 : self.root_qpos + 7]
+
+
+def base_ang_vel(s: RobotState) -> np.ndarray:
+    return s.qvel[s.root_dof + 3 : s.root_dof + 6]
+
+
+def projected_gravity(s: RobotState) -> np.ndarray:
+    return rotate_inverse(s.base_quat, np.array([0.0, 0.0, -1.0]))
+
+
+def velocity_command(s: RobotState) -> np.ndarray:
+    return s.command
+
+
+def joint_pos_rel(s: RobotState) -> np.ndarray:
+    return s.qpos[s.joint_qpos_adr] - s.default_joint_pos
+
+
+def joint_vel(s: RobotState) -> np.ndarray:
+    return s.qvel[s.joint_dof_adr]
+
+
+def last_action(s: RobotState) -> np.ndarray:
+    return s.last_action
+
+
+TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
+    "base_ang_vel": base_ang_vel,
+    "projected_gravity": projected_gravity,
+    "velocity_command": velocity_command,
+    "joint_pos_rel": joint_pos_rel,
+    "joint_vel": joint_vel,
+    "last_action": last_action,
+}
+
+
+def build_observation(terms: list[dict], state: RobotState) -> np.ndarray:
+    """Concatenate `clip(raw * scale)` per contract term; float32 like the training env's output."""
+    parts = []
+    for term in terms:
+        value = np.asarray(TERMS[term["name"]](state), dtype=np.float64)
+        parts.append(np.clip(value * term["scale"], -term["clip"], term["clip"]))
+    return np.concatenate(parts).astype(np.float32)

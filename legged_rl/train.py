@@ -1,0 +1,199 @@
+"""Training: rsl-rl-lib's OnPolicyRunner and PPO, with atomic checkpoints, MCAP logs and resume."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import os
+import random
+import re
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from omegaconf import OmegaConf
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
+
+from legged_rl import registry
+from legged_rl.compose import UserError
+from legged_rl.config import REPO_ROOT, TrainConfig
+from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.logging.progress import ProgressBar
+
+CONFIG_FILE = "config.yaml"
+_CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
+
+
+def rsl_rl_config(cfg: TrainConfig) -> dict:
+    """The train_cfg dict rsl-rl-lib's OnPolicyRunner expects, from our typed algo config."""
+    a = cfg.algo
+    return {
+        "run_name": cfg.task.name,
+        "num_steps_per_env": a.num_steps_per_env,
+        "save_interval": a.save_interval,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "logger": {"class_name": "legged_rl.logging.rsl_writer:McapLogWriter"},
+        "algorithm": {
+            "class_name": "PPO",
+            "learning_rate": a.learning_rate,
+            "num_learning_epochs": a.num_learning_epochs,
+            "num_mini_batches": a.num_mini_batches,
+            "clip_param": a.clip_param,
+            "gamma": a.gamma,
+            "lam": a.lam,
+            "value_loss_coef": a.value_loss_coef,
+            "entropy_coef": a.entropy_coef,
+            "max_grad_norm": a.max_grad_norm,
+            "schedule": a.schedule,
+            "desired_kl": a.desired_kl,
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": list(a.actor_hidden_dims),
+            "activation": a.activation,
+            "obs_normalization": a.obs_normalization,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": a.init_noise_std},
+        },
+        "critic": {
+            "class_name": "MLPModel",
+            "hidden_dims": list(a.critic_hidden_dims),
+            "activation": a.activation,
+            "obs_normalization": a.obs_normalization,
+        },
+    }
+
+
+class _ProgressLogger(Logger):
+    """rsl-rl's Logger with its per-iteration console block replaced by a one-line progress bar."""
+
+    bar: ProgressBar | None = None
+
+    def log(self, it: int, start_it: int, total_it: int, **kwargs) -> None:  # type: ignore[override]
+        with contextlib.redirect_stdout(io.StringIO()):
+            super().log(it=it, start_it=start_it, total_it=total_it, **kwargs)
+        if self.writer is None:
+            return
+        if self.bar is None:
+            self.bar = ProgressBar(total_it, start=start_it)
+        latest = self.writer.latest
+        self.bar.update(it, latest.get("Perf/total_fps", 0.0), latest.get("Train/mean_reward"))
+
+    def stop_logging_writer(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        super().stop_logging_writer()
+
+
+class Runner(OnPolicyRunner):
+    """OnPolicyRunner with atomic checkpoints that record how many iterations are done."""
+
+    def __init__(self, env: LeggedEnv, train_cfg: dict, log_dir: str, progress: bool = True) -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device="cpu")
+        if progress:
+            old = self.logger
+            self.logger = _ProgressLogger(
+                log_dir=log_dir,
+                cfg=self.cfg,
+                env_cfg=env.cfg,
+                num_envs=env.num_envs,
+                is_distributed=self.is_distributed,
+                gpu_world_size=self.gpu_world_size,
+                gpu_global_rank=self.gpu_global_rank,
+                device=self.device,
+            )
+            self.logger.git_status_repos = old.git_status_repos
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        # rsl-rl stores the index of the last iteration run; resume needs the count done.
+        saved["iterations_done"] = self.current_learning_iteration + 1
+        saved["infos"] = infos
+        atomic_torch_save(saved, Path(path))
+        self.logger.save_model(path, self.current_learning_iteration)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
+        try:
+            loaded = torch.load(path, weights_only=False, map_location="cpu")
+            self.alg.load(loaded, load_cfg, strict)
+        except Exception as err:
+            raise UserError(f"checkpoint {path} is corrupt or does not fit this config: {err}") from err
+        self.current_learning_iteration = int(loaded.get("iterations_done", loaded["iter"] + 1))
+        return loaded.get("infos")
+
+
+def atomic_torch_save(obj: object, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def latest_checkpoint(run_dir: Path) -> Path:
+    found = [(int(m.group(1)), p) for p in run_dir.glob("model_*.pt") if (m := _CHECKPOINT.search(p.name))]
+    if not found:
+        raise UserError(f"no checkpoint (model_<N>.pt) in {run_dir}")
+    return max(found)[1]
+
+
+def load_run_config(run_dir: Path, overrides: list[str] | None = None) -> TrainConfig:
+    """The resolved config a run was trained with, optionally with `key=value` overrides on top."""
+    path = run_dir / CONFIG_FILE
+    if not path.is_file():
+        raise UserError(f"{run_dir} is not a legged_rl run (no {CONFIG_FILE})")
+    try:
+        schema = OmegaConf.structured(TrainConfig)
+        cfg = OmegaConf.merge(schema, OmegaConf.load(path), OmegaConf.from_dotlist(overrides or []))
+        return OmegaConf.to_object(cfg)  # type: ignore[return-value]
+    except Exception as err:
+        raise UserError(f"cannot read {path}: {str(err).splitlines()[0]}") from err
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def make_env(cfg: TrainConfig, num_envs: int | None = None) -> LeggedEnv:
+    env_class = registry.resolve_entry_point(cfg.task.entry_point)
+    return env_class(cfg, num_envs=num_envs)
+
+
+def default_run_dir(cfg: TrainConfig) -> Path:
+    return REPO_ROOT / "runs" / cfg.task.name / datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def train(cfg: TrainConfig) -> Path:
+    """Train (or resume) a run; returns the run folder."""
+    run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
+    if cfg.resume:
+        if not cfg.run_dir:
+            raise UserError("resume=true needs run_dir=<the run to continue>")
+        checkpoint = latest_checkpoint(run_dir)
+    elif run_dir.exists() and any(run_dir.glob("model_*.pt")):
+        raise UserError(f"{run_dir} already holds a run; pass resume=true to continue it or pick another run_dir")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
+    atomic_write_text(run_dir / CONFIG_FILE, yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg))))
+
+    seed_everything(cfg.seed)
+    env = make_env(cfg)
+    runner = Runner(env, rsl_rl_config(cfg), log_dir=str(run_dir), progress=cfg.progress)
+    runner.add_git_repo_to_log(str(REPO_ROOT))
+    if cfg.resume:
+        runner.load(str(checkpoint))
+    remaining = cfg.max_iterations - runner.current_learning_iteration
+    if remaining <= 0:
+        raise UserError(f"run already has {runner.current_learning_iteration} iterations; raise max_iterations")
+    runner.learn(num_learning_iterations=remaining)
+    return run_dir
