@@ -44,11 +44,14 @@ def _cmd_eval(args: argparse.Namespace) -> None:
 
     policy = Path(args.policy)
     out = Path(args.out) if args.out else policy.parent / "eval"
-    settings = EvalSettings(seed=args.seed, episodes=args.episodes, duration_s=args.duration, video=not args.no_video)
+    settings = EvalSettings(
+        seed=args.seed, episodes=args.episodes, duration_s=args.duration, video=not args.no_video
+    )
     report = evaluate(policy, out, Path(args.model) if args.model else None, settings)
     print(
         f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
-        f"lin vel RMSE {report['lin_vel_rmse_mps']:.3f} m/s, yaw rate RMSE {report['yaw_rate_rmse_radps']:.3f} rad/s"
+        f"lin vel RMSE {report['lin_vel_rmse_mps']:.3f} m/s, "
+        f"yaw rate RMSE {report['yaw_rate_rmse_radps']:.3f} rad/s"
     )
     print(f"report: {out / 'report.json'}")
     print(f"rollout: {report['rollout_mcap']}")
@@ -65,9 +68,10 @@ def _cmd_list(args: argparse.Namespace) -> None:
 def _cmd_plot(args: argparse.Namespace) -> None:
     from legged_rl.logging.plot import find_run_mcap, plot_run
 
-    mcap = find_run_mcap(Path(args.run))
+    run = Path(args.run)
+    mcap = find_run_mcap(run)
     out = Path(args.out) if args.out else mcap.parent / "plots"
-    for path in plot_run(mcap, out):
+    for path in plot_run(run, out):
         print(path)
 
 

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 from legged_rl import registry
@@ -14,6 +15,17 @@ from legged_rl.config import CONFIG_DIR, TrainConfig, register_configs
 
 class UserError(Exception):
     """Bad input from the user: printed as one line, exit code 2."""
+
+
+def check_override_syntax(overrides: Sequence[str]) -> None:
+    parser = OverridesParser.create()
+    for item in overrides:
+        try:
+            parsed = parser.parse_override(item)
+        except Exception as err:
+            raise UserError(f"malformed override '{item}' (expected key=value): {one_line(err)}") from err
+        if not parsed.key_or_group:
+            raise UserError(f"malformed override '{item}' (expected key=value)")
 
 
 def check_task_override(overrides: Sequence[str]) -> None:
@@ -29,6 +41,7 @@ def check_task_override(overrides: Sequence[str]) -> None:
 
 def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:
     """Return the typed config for `overrides` (Hydra syntax, e.g. `num_envs=64`)."""
+    check_override_syntax(overrides)
     check_task_override(overrides)
     register_configs()
     GlobalHydra.instance().clear()
@@ -37,11 +50,21 @@ def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:
             cfg = compose(config_name="train", overrides=list(overrides))
         return OmegaConf.to_object(cfg)  # type: ignore[return-value]
     except Exception as err:  # Hydra and OmegaConf raise many types; all mean "bad config input"
-        raise UserError(f"bad configuration: {_first_line(err)}") from err
+        raise UserError(f"bad configuration: {one_line(err)}") from err
     finally:
         GlobalHydra.instance().clear()
 
 
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip() or type(err).__name__
-    return text.splitlines()[0]
+_NOISE = ("See https://", "To append", "Config search path", "provider=", "full_key:", "object_type=")
+
+
+def one_line(err: BaseException) -> str:
+    """An error's message and its causes, squeezed onto one line without Hydra's boilerplate."""
+    lines: list[str] = []
+    while err is not None:
+        for line in str(err).splitlines():
+            line = line.strip()
+            if line and not line.startswith(_NOISE) and line not in lines:
+                lines.append(line)
+        err = err.__cause__  # type: ignore[assignment]
+    return "; ".join(lines[:4]) or "invalid input"

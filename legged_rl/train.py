@@ -19,7 +19,7 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import registry
-from legged_rl.compose import UserError
+from legged_rl.compose import UserError, one_line
 from legged_rl.config import REPO_ROOT, TrainConfig
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.logging.progress import ProgressBar
@@ -121,7 +121,9 @@ class Runner(OnPolicyRunner):
             loaded = torch.load(path, weights_only=False, map_location="cpu")
             self.alg.load(loaded, load_cfg, strict)
         except Exception as err:
-            raise UserError(f"checkpoint {path} is corrupt or does not fit this config: {err}") from err
+            raise UserError(
+                f"checkpoint {path} is corrupt or does not fit this config: {one_line(err)}"
+            ) from err
         self.current_learning_iteration = int(loaded.get("iterations_done", loaded["iter"] + 1))
         return loaded.get("infos")
 
@@ -181,19 +183,28 @@ def train(cfg: TrainConfig) -> Path:
             raise UserError("resume=true needs run_dir=<the run to continue>")
         checkpoint = latest_checkpoint(run_dir)
     elif run_dir.exists() and any(run_dir.glob("model_*.pt")):
-        raise UserError(f"{run_dir} already holds a run; pass resume=true to continue it or pick another run_dir")
+        raise UserError(
+            f"{run_dir} already holds a run; pass resume=true to continue it or pick another run_dir"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
-    atomic_write_text(run_dir / CONFIG_FILE, yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg))))
 
     seed_everything(cfg.seed)
     env = make_env(cfg)
-    runner = Runner(env, rsl_rl_config(cfg), log_dir=str(run_dir), progress=cfg.progress)
+    # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = Runner(env, rsl_rl_config(cfg), log_dir=str(run_dir), progress=cfg.progress)
     runner.add_git_repo_to_log(str(REPO_ROOT))
     if cfg.resume:
         runner.load(str(checkpoint))
     remaining = cfg.max_iterations - runner.current_learning_iteration
     if remaining <= 0:
-        raise UserError(f"run already has {runner.current_learning_iteration} iterations; raise max_iterations")
+        raise UserError(
+            f"run already has {runner.current_learning_iteration} iterations; raise max_iterations"
+        )
+    # Written only once the run is sure to go ahead: a failed resume leaves the run as it was.
+    config_text = yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg)))
+    atomic_write_text(run_dir / CONFIG_FILE, config_text)
+    print(f"training {cfg.task.name}: {env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
     runner.learn(num_learning_iterations=remaining)
     return run_dir

@@ -53,8 +53,13 @@ class LeggedEnv(VecEnv):
         for key in ("default_joint_pos", "kp", "kd", "torque_limit"):
             if len(getattr(robot, key)) != n:
                 raise ValueError(f"robot.{key} has {len(getattr(robot, key))} entries for {n} joints")
-        apply_pd_gains(self.model, self.joints, np.array(robot.kp), np.array(robot.kd), np.array(robot.torque_limit))
+        apply_pd_gains(
+            self.model, self.joints, np.array(robot.kp), np.array(robot.kd), np.array(robot.torque_limit)
+        )
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
+        # MuJoCo would silently reset an unstable sim to its rest pose; keep the bad state visible
+        # instead, so the env resets it itself and counts it.
+        self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
         self.backend = make_backend(cfg.backend, self.model, self.num_envs)
 
         # Zero-copy torch views of the backend's live arrays.
@@ -78,7 +83,9 @@ class LeggedEnv(VecEnv):
         self.action = torch.zeros(self.num_envs, n, dtype=torch.float64)
         self.last_action = torch.zeros_like(self.action)
         self.prev_joint_vel = torch.zeros_like(self.action)
-        self.commands = VelocityCommand(self.task_cfg.commands, self.num_envs, self.control_dt_s, self.generator)
+        self.commands = VelocityCommand(
+            self.task_cfg.commands, self.num_envs, self.control_dt_s, self.generator
+        )
         self.foot_sensor_idx = torch.as_tensor(
             [self.model.sensor(f"{s}_touch").adr[0] for s in robot.foot_sites], dtype=torch.long
         )
@@ -150,8 +157,7 @@ class LeggedEnv(VecEnv):
         exploded = self._exploded()
         terminated = self.terminated() | exploded
         time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated
-        reward = self._reward(terminated & ~exploded)
-        reward[exploded] = 0.0  # an exploded state's penalties are garbage, not signal
+        reward = self._reward(terminated & ~exploded, exploded)
         self.last_action = self.action.clone()
         self.commands.step()
 
@@ -182,11 +188,12 @@ class LeggedEnv(VecEnv):
             parts.append(torch.clamp(value * term.scale, -term.clip, term.clip))
         return torch.cat(parts, dim=-1).float()
 
-    def _reward(self, fell: torch.Tensor) -> torch.Tensor:
+    def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
         self._fell = fell
         total = torch.zeros(self.num_envs, dtype=torch.float64)
         for name, weight in self.reward_weights.items():
             term = self.reward_functions[name](self) * weight * self.control_dt_s
+            term = torch.where(exploded, 0.0, term)  # an exploded state's terms are garbage, not signal
             self.episode_sums[name] += term
             total += term
         return total
@@ -197,7 +204,8 @@ class LeggedEnv(VecEnv):
         flagged = (counts != self._warning_counts).any(axis=1)
         self._warning_counts = counts.copy()
         bad = torch.from_numpy(flagged)
-        bad |= ~torch.isfinite(self.qvel).all(dim=1) | (self.qvel.abs() > self.task_cfg.max_qvel).any(dim=1)
+        bad |= ~torch.isfinite(self.qpos).all(dim=1) | ~torch.isfinite(self.qvel).all(dim=1)
+        bad |= (self.qvel.abs() > self.task_cfg.max_qvel).any(dim=1)
         return bad
 
     def _episode_log(self, ids: torch.Tensor, terminated: torch.Tensor, exploded: torch.Tensor) -> dict:
@@ -223,10 +231,14 @@ class LeggedEnv(VecEnv):
         self.backend.reset(ids.numpy())
         g = self.generator
         qpos = self.qpos[ids]
-        qpos[:, self.root_qpos : self.root_qpos + 3] = torch.tensor([0.0, 0.0, robot.init_base_height_m])
+        qpos[:, self.root_qpos : self.root_qpos + 3] = torch.tensor(
+            [0.0, 0.0, robot.init_base_height_m], dtype=torch.float64
+        )
         yaw = (torch.rand(n, generator=g, dtype=torch.float64) * 2 - 1) * torch.pi
         qpos[:, self.root_qpos + 3 : self.root_qpos + 7] = yaw_quat(yaw)
-        noise = (torch.rand(n, self.num_actions, generator=g, dtype=torch.float64) * 2 - 1) * task.reset_joint_noise_rad
+        noise = (
+            torch.rand(n, self.num_actions, generator=g, dtype=torch.float64) * 2 - 1
+        ) * task.reset_joint_noise_rad
         qpos[:, self.qpos_idx] = self.default_joint_pos + noise
         qvel = torch.zeros_like(self.qvel[ids])
         base_noise = (torch.rand(n, 6, generator=g, dtype=torch.float64) * 2 - 1) * task.reset_base_vel_noise

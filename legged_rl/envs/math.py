@@ -8,7 +8,9 @@ import torch
 def rotate_inverse(quat: torch.Tensor, vec: torch.Tensor) -> torch.Tensor:
     """Express world-frame vectors `vec` (N, 3) in the frame of unit quaternions `quat` (N, 4)."""
     w, u = quat[:, :1], quat[:, 1:]
-    return vec * (2.0 * w * w - 1.0) - 2.0 * w * torch.cross(u, vec, dim=-1) + 2.0 * u * (u * vec).sum(-1, True)
+    return (
+        vec * (2.0 * w * w - 1.0) - 2.0 * w * torch.cross(u, vec, dim=-1) + 2.0 * u * (u * vec).sum(-1, True)
+    )
 
 
 def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:

@@ -80,7 +80,9 @@ class Contract:
         n = self.num_actions
         for name in ("default_joint_pos", "action_scale", "kp", "kd", "torque_limit"):
             if len(getattr(self, name)) != n:
-                raise ContractError(f"contract '{name}' has {len(getattr(self, name))} entries for {n} joints")
+                raise ContractError(
+                    f"contract '{name}' has {len(getattr(self, name))} entries for {n} joints"
+                )
         if self.decimation < 1 or abs(self.decimation * self.sim_dt_s - self.control_dt_s) > 1e-9:
             raise ContractError("contract control_dt_s is not a whole multiple of sim_dt_s")
         for term in self.observation:

@@ -30,14 +30,20 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
     try:
         session = ort.InferenceSession(str(policy_path), providers=["CPUExecutionProvider"])
     except Exception as err:
-        raise ContractError(f"{policy_path} is not a loadable ONNX model: {str(err).splitlines()[0]}") from err
+        raise ContractError(
+            f"{policy_path} is not a loadable ONNX model: {str(err).splitlines()[0]}"
+        ) from err
     contract = Contract.from_metadata(dict(session.get_modelmeta().custom_metadata_map))
     in_dim = session.get_inputs()[0].shape[-1]
     out_dim = session.get_outputs()[0].shape[-1]
     if in_dim != contract.obs_dim:
-        raise ContractError(f"ONNX input has {in_dim} features; the contract's observation layout has {contract.obs_dim}")
+        raise ContractError(
+            f"ONNX input has {in_dim} features; the contract's observation layout has {contract.obs_dim}"
+        )
     if out_dim != contract.num_actions:
-        raise ContractError(f"ONNX output has {out_dim} actions; the contract names {contract.num_actions} joints")
+        raise ContractError(
+            f"ONNX output has {out_dim} actions; the contract names {contract.num_actions} joints"
+        )
     for term in contract.observation:
         if term["name"] not in eval_obs.TERMS:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
@@ -69,7 +75,9 @@ class Sim2Sim:
         for term in self.contract.observation:
             size = np.asarray(eval_obs.TERMS[term["name"]](state)).size
             if size != term["size"]:
-                raise ContractError(f"term '{term['name']}' has size {size} on this model; contract says {term['size']}")
+                raise ContractError(
+                    f"term '{term['name']}' has size {size} on this model; contract says {term['size']}"
+                )
 
     def reset(self) -> None:
         """Default pose at the contract's base height, at rest, facing +x."""
@@ -132,11 +140,15 @@ class EvalSettings:
 
 def sample_command(contract: Contract, rng: np.random.Generator) -> np.ndarray:
     r = contract.command_ranges
-    cmd = np.array([rng.uniform(*r["lin_vel_x"]), rng.uniform(*r["lin_vel_y"]), rng.uniform(*r["ang_vel_yaw"])])
+    cmd = np.array(
+        [rng.uniform(*r["lin_vel_x"]), rng.uniform(*r["lin_vel_y"]), rng.uniform(*r["ang_vel_yaw"])]
+    )
     return np.zeros(3) if rng.uniform() < contract.standing_fraction else cmd
 
 
-def evaluate(policy_path: Path, out_dir: Path, model_path: Path | None = None, settings: EvalSettings | None = None) -> dict:
+def evaluate(
+    policy_path: Path, out_dir: Path, model_path: Path | None = None, settings: EvalSettings | None = None
+) -> dict:
     """Run seeded episodes, write report.json + rollout.mcap (+ video.mp4), return the report."""
     settings = settings or EvalSettings()
     sim = Sim2Sim(policy_path, model_path)
@@ -214,13 +226,27 @@ def _summarise(episodes, policy_path, model_path, settings, mcap_path, video_pat
     }
 
 
-def _log_step(log: McapLog, sim: Sim2Sim, episode: int, step: int, action: np.ndarray, global_step: int) -> None:
+def _log_step(
+    log: McapLog, sim: Sim2Sim, episode: int, step: int, action: np.ndarray, global_step: int
+) -> None:
     t_ns = int(round(global_step * sim.contract.control_dt_s * 1e9))
     d, r = sim.data, sim.root_qpos
     head = {"episode": episode, "step": step}
-    log.record("/base_pose", {**head, "pos": d.qpos[r : r + 3].tolist(), "quat": d.qpos[r + 3 : r + 7].tolist()}, log_time_ns=t_ns)
-    log.record("/joint_pos", {**head, "names": sim.contract.joint_names, "q": d.qpos[sim.joints.qpos_adr].tolist()}, log_time_ns=t_ns)
-    log.record("/command", {**head, "vx": sim.command[0], "vy": sim.command[1], "yaw_rate": sim.command[2]}, log_time_ns=t_ns)
+    log.record(
+        "/base_pose",
+        {**head, "pos": d.qpos[r : r + 3].tolist(), "quat": d.qpos[r + 3 : r + 7].tolist()},
+        log_time_ns=t_ns,
+    )
+    log.record(
+        "/joint_pos",
+        {**head, "names": sim.contract.joint_names, "q": d.qpos[sim.joints.qpos_adr].tolist()},
+        log_time_ns=t_ns,
+    )
+    log.record(
+        "/command",
+        {**head, "vx": sim.command[0], "vy": sim.command[1], "yaw_rate": sim.command[2]},
+        log_time_ns=t_ns,
+    )
     log.record("/action", {**head, "action": action.tolist()}, log_time_ns=t_ns)
 
 

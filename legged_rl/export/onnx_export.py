@@ -16,7 +16,7 @@ import onnxruntime as ort
 import torch
 from rsl_rl.models import MLPModel
 
-from legged_rl.compose import UserError
+from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
@@ -74,7 +74,9 @@ def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
         state = torch.load(checkpoint, weights_only=False, map_location="cpu")
         actor.load_state_dict(state["actor_state_dict"])
     except Exception as err:
-        raise UserError(f"checkpoint {checkpoint} is corrupt or does not fit the run's config: {err}") from err
+        raise UserError(
+            f"checkpoint {checkpoint} is corrupt or does not fit the run's config: {one_line(err)}"
+        ) from err
     return actor.eval()
 
 
@@ -132,5 +134,3 @@ def parity_error(graph: torch.nn.Module, onnx_path: Path, obs_dim: int, n: int =
 def read_metadata(onnx_path: Path) -> dict[str, str]:
     session = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     return dict(session.get_modelmeta().custom_metadata_map)
-
-

@@ -268,3 +268,33 @@ def git_state(cwd: str | os.PathLike[str] | None = None) -> tuple[str, bool]:
     except (OSError, subprocess.SubprocessError):  # no git binary, not a repo, or no commit yet
         return "unknown", False
     return revision, dirty
+
+
+def run_segments(run_dir: str | os.PathLike[str]) -> list[Path]:
+    """A run's MCAP files in order: `train.mcap`, then `train.1.mcap`, ... (one per resume)."""
+    run = Path(run_dir)
+    stem, suffix = Path(RUN_FILENAME).stem, Path(RUN_FILENAME).suffix
+    segments = [run / RUN_FILENAME] if (run / RUN_FILENAME).is_file() else []
+    k = 1
+    while (run / f"{stem}.{k}{suffix}").is_file():
+        segments.append(run / f"{stem}.{k}{suffix}")
+        k += 1
+    return segments
+
+
+def next_segment(run_dir: str | os.PathLike[str]) -> Path:
+    """Where a (resumed) run's next MCAP goes, so a resume never overwrites earlier logs."""
+    segments = run_segments(run_dir)
+    if not segments:
+        return Path(run_dir) / RUN_FILENAME
+    stem, suffix = Path(RUN_FILENAME).stem, Path(RUN_FILENAME).suffix
+    return Path(run_dir) / f"{stem}.{len(segments)}{suffix}"
+
+
+def read_run_scalars(paths: list[Path]) -> dict[str, list[tuple[int, float]]]:
+    """Scalars of several segments merged into one curve per tag, sorted by step."""
+    merged: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    for path in paths:
+        for tag, points in read_scalars(path).items():
+            merged[tag].extend(points)
+    return {tag: sorted(points, key=lambda p: p[0]) for tag, points in merged.items()}

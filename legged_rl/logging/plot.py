@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from legged_rl.logging.mcap_log import RUN_FILENAME, read_scalars
+from legged_rl.logging.mcap_log import RUN_FILENAME, read_run_scalars, read_scalars, run_segments
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -50,7 +50,10 @@ def plot_run(
 
     ``tags`` restricts the plot to those exact tags; an unknown tag raises ``ValueError``.
     """
-    curves = read_scalars(find_run_mcap(mcap_path))
+    path = Path(mcap_path)
+    # A run folder plots all its segments (one per resume) as one curve per tag.
+    curves = read_run_scalars(run_segments(path)) if path.is_dir() else {}
+    curves = curves or read_scalars(find_run_mcap(mcap_path))
     selected = _select_tags(curves, tags)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,7 @@ from typing import Any
 
 from rsl_rl.utils import LogWriter
 
-from legged_rl.logging.mcap_log import RUN_FILENAME, McapLog, git_state, to_jsonable
+from legged_rl.logging.mcap_log import McapLog, git_state, next_segment, to_jsonable
 
 
 class McapLogWriter(LogWriter):
@@ -20,10 +20,11 @@ class McapLogWriter(LogWriter):
     """
 
     def __init__(
-        self, log_dir: str | os.PathLike[str], filename: str = RUN_FILENAME, flush_interval_s: float = 10.0
+        self, log_dir: str | os.PathLike[str], filename: str | None = None, flush_interval_s: float = 10.0
     ) -> None:
         self.log_dir = Path(log_dir)
-        self.path = self.log_dir / filename
+        # A resumed run logs to the next segment (train.1.mcap, ...) rather than overwrite its history.
+        self.path = self.log_dir / filename if filename else next_segment(self.log_dir)
         self.log = McapLog(self.path, flush_interval_s=flush_interval_s)
         self.latest: dict[str, float] = {}
 

@@ -43,7 +43,8 @@ def load_spec(mjcf_path: str | Path) -> mujoco.MjSpec:
     try:
         return mujoco.MjSpec.from_file(str(path))
     except Exception as err:  # MuJoCo raises ValueError with the parser's message
-        raise ModelError(f"MJCF {path} does not load: {str(err).strip().splitlines()[0]}") from err
+        detail = " ".join(line.strip() for line in str(err).strip().splitlines() if line.strip())
+        raise ModelError(f"MJCF {path} does not load: {detail}") from err
 
 
 def build_model(mjcf_path: str | Path, sensors: Sequence[SensorRequest] = ()) -> mujoco.MjModel:
@@ -61,7 +62,8 @@ def build_model(mjcf_path: str | Path, sensors: Sequence[SensorRequest] = ()) ->
     try:
         return spec.compile()
     except Exception as err:
-        raise ModelError(f"MJCF {mjcf_path} does not compile: {str(err).strip().splitlines()[0]}") from err
+        detail = " ".join(line.strip() for line in str(err).strip().splitlines() if line.strip())
+        raise ModelError(f"MJCF {mjcf_path} does not compile: {detail}") from err
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,142 @@
+"""The env core: every task runs, timeouts vs falls, deployable policy obs, seeding, noise."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from conftest import small_config
+
+from legged_rl import registry
+from legged_rl.envs import observations as obs_terms
+from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.train import make_env
+
+
+def _term_size(name: str, env: LeggedEnv) -> int:
+    """Expected width of an observation term, from the robot config (not from the term itself)."""
+    n = len(env.robot_cfg.joint_names)
+    sizes = {
+        "base_ang_vel": 3,
+        "base_lin_vel": 3,
+        "projected_gravity": 3,
+        "velocity_command": 3,
+        "joint_pos_rel": n,
+        "joint_vel": n,
+        "last_action": n,
+        "foot_contact": len(env.robot_cfg.foot_sites),
+        "base_height": 1,
+    }
+    return sizes[name]
+
+
+def _random_actions(env: LeggedEnv, gen: torch.Generator, scale: float = 1.0) -> torch.Tensor:
+    return scale * (2.0 * torch.rand(env.num_envs, env.num_actions, generator=gen) - 1.0)
+
+
+def _clean(env: LeggedEnv, terms) -> torch.Tensor:
+    """The noise-free observation, rebuilt from the term functions."""
+    parts = [torch.clamp(obs_terms.ALL_TERMS[t.name](env) * t.scale, -t.clip, t.clip) for t in terms]
+    return torch.cat(parts, dim=-1).float()
+
+
+@pytest.mark.parametrize("task", registry.task_names())
+def test_every_task_creates_resets_and_steps(task: str) -> None:
+    cfg = small_config(f"task={task}")
+    env = make_env(cfg)
+    assert env.num_envs == 16
+    policy_dim = sum(_term_size(t.name, env) for t in cfg.task.policy_obs)
+    critic_dim = sum(_term_size(t.name, env) for t in cfg.task.critic_obs)
+
+    env.reset_all()
+    obs = env.get_observations()
+    assert obs["policy"].shape == (16, policy_dim)
+    assert obs["critic"].shape == (16, critic_dim)
+
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(50):
+        obs, reward, done, extras = env.step(_random_actions(env, gen))
+        assert obs["policy"].shape == (16, policy_dim)
+        assert obs["critic"].shape == (16, critic_dim)
+        assert torch.isfinite(obs["policy"]).all() and torch.isfinite(obs["critic"]).all()
+        assert reward.shape == (16,) and torch.isfinite(reward).all()
+        assert done.shape == (16,)
+        assert "time_outs" in extras and extras["time_outs"].shape == (16,)
+
+
+def test_timeout_is_not_a_termination() -> None:
+    env = make_env(small_config("task.episode_length_s=0.1"))
+    steps = env.max_episode_length
+    assert steps == 5  # 0.1 s at 0.02 s per control step
+    zero = torch.zeros(env.num_envs, env.num_actions)
+    for k in range(1, steps + 1):
+        _, _, done, extras = env.step(zero)
+        if k < steps:
+            assert not done.any(), f"standing robot done after {k} of {steps} steps"
+            assert not extras["time_outs"].any()
+    assert (done == 1).all()
+    assert (extras["time_outs"] == 1).all()
+    assert extras["log"]["Episode_Termination/fall"] == 0.0
+    assert (env.episode_length_buf == 0).all(), "timed-out envs must be reset"
+
+
+def test_fall_is_a_termination_not_a_timeout() -> None:
+    env = make_env(small_config())
+    assert env.robot_cfg.min_base_height_m > 0.0
+    # Far enough below the limit that the ground contact cannot lift it back within one step.
+    env.qpos[:, 2] = 0.0
+    _, _, done, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert (done == 1).all()
+    assert (extras["time_outs"] == 0).all()
+    assert extras["log"]["Episode_Termination/fall"] == 1.0
+    assert extras["log"]["Env/exploded_resets_total"] == 0.0, "a fall, not a numerical blow-up"
+
+
+def test_privileged_term_in_policy_group_is_rejected() -> None:
+    cfg = small_config("task.policy_obs.0.name=base_lin_vel")
+    assert cfg.task.policy_obs[0].name == "base_lin_vel"
+    with pytest.raises(ValueError, match="base_lin_vel"):
+        make_env(cfg)
+
+
+def _rollout(seed: int, steps: int = 20) -> list[torch.Tensor]:
+    env = make_env(small_config(f"seed={seed}"))
+    gen = torch.Generator().manual_seed(123)
+    for _ in range(steps):
+        obs, reward, _, _ = env.step(_random_actions(env, gen))
+    return [obs["policy"], obs["critic"], reward, env.qpos.clone()]
+
+
+def test_same_seed_same_rollout_different_seed_different() -> None:
+    a, b, c = _rollout(1), _rollout(1), _rollout(2)
+    for x, y in zip(a, b, strict=True):
+        assert torch.equal(x, y)
+    assert not torch.equal(a[0], c[0])
+    assert not torch.equal(a[1], c[1])
+
+
+def test_observation_noise_switch() -> None:
+    env = make_env(small_config())
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        env.step(_random_actions(env, gen, scale=0.3))
+    policy_terms = env.task_cfg.policy_obs
+    assert any(t.noise > 0 for t in policy_terms), "the default task should have policy noise"
+    clean = _clean(env, policy_terms)
+
+    assert env.add_noise
+    noisy = env.get_observations()
+    assert not torch.allclose(noisy["policy"], clean, atol=1e-6), "noise is on but the obs are clean"
+    # The critic group never gets noise.
+    assert torch.allclose(noisy["critic"], _clean(env, env.task_cfg.critic_obs), atol=1e-6, rtol=0)
+    # Noise stays within each term's +-noise (scaled), and terms without noise are untouched.
+    start = 0
+    for t in policy_terms:
+        width = _term_size(t.name, env)
+        diff = (noisy["policy"][:, start : start + width] - clean[:, start : start + width]).abs()
+        assert diff.max() <= t.noise * abs(t.scale) + 1e-5, t.name
+        if t.noise == 0:
+            assert diff.max() <= 1e-6, t.name
+        start += width
+
+    env.add_noise = False
+    assert torch.allclose(env.get_observations()["policy"], clean, atol=1e-6, rtol=0)
