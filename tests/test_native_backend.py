@@ -122,3 +122,19 @@ def test_run_to_run_determinism(model: mujoco.MjModel, threads_b: int) -> None:
     assert np.array_equal(a.state, b.state)
     assert np.array_equal(a.actuator_force, b.actuator_force)
     assert np.array_equal(a.sensordata, b.sensordata)
+
+
+def test_expanded_model_fields_change_physics_per_env(model: mujoco.MjModel) -> None:
+    """expand() gives each env its own model values (domain randomisation without model copies)."""
+    backend = NativeBackend(model, 3, num_threads=2)
+    backend.reset(np.arange(3), keyframe=0)
+    torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
+    mass = backend.expand("body_mass")
+    assert mass.shape == (3, model.nbody)
+    mass[1, torso] *= 3.0  # env 1 carries a much heavier torso; envs 0 and 2 stay identical
+    backend.ctrl[:] = model.key_ctrl[0]
+    for _ in range(50):
+        backend.step(4)
+    heights = backend.qpos[:, 2].copy()
+    assert heights[0] == heights[2]
+    assert heights[1] < heights[0] - 1e-3, heights  # the heavy one sags under the same PD gains

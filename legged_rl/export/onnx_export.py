@@ -7,7 +7,9 @@ deployment) can rebuild observations and the PD law without our code or config.
 
 from __future__ import annotations
 
+import logging
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -97,17 +99,22 @@ def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
     obs_dim = contract.obs_dim
     tmp = out.with_name(f".{out.name}.tmp")
     batch = torch.export.Dim("batch")
-    torch.onnx.export(
-        graph,
-        (torch.zeros(1, obs_dim),),
-        str(tmp),
-        input_names=["obs"],
-        output_names=["actions"],
-        dynamic_shapes={"x": {0: batch}},
-        external_data=False,
-        dynamo=True,
-        verbose=False,
-    )
+    with warnings.catch_warnings():
+        # torch 2.13's exporter warns about its own internal pytree API; nothing for users to act on.
+        warnings.simplefilter("ignore", FutureWarning)
+        # ...and logs that torchvision ops are absent, which a policy MLP never uses.
+        logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
+        torch.onnx.export(
+            graph,
+            (torch.zeros(1, obs_dim),),
+            str(tmp),
+            input_names=["obs"],
+            output_names=["actions"],
+            dynamic_shapes={"x": {0: batch}},
+            external_data=False,
+            dynamo=True,
+            verbose=False,
+        )
     model = onnx.load(str(tmp))
     for key, value in contract.to_metadata().items():
         entry = model.metadata_props.add()

@@ -1,0 +1,74 @@
+"""Training end to end: resume, and the CI learning check (reward must clearly rise)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from legged_rl.eval.sim2sim import EvalSettings, evaluate
+from legged_rl.export.onnx_export import export_run
+from legged_rl.logging.mcap_log import read_run_scalars, run_segments
+from legged_rl.train import Runner, latest_checkpoint, load_run_config, make_env, rsl_rl_config, train
+from tests.conftest import small_config
+
+
+def _optimizer_tensors(state: dict) -> list[torch.Tensor]:
+    return [t for s in state["state"].values() for t in s.values() if isinstance(t, torch.Tensor)]
+
+
+def test_resume_continues_iterations_optimizer_and_logs(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    base = ["algo.num_steps_per_env=4", "algo.save_interval=1", f"run_dir={run}"]
+    train(small_config("max_iterations=2", *base))
+    first = torch.load(latest_checkpoint(run), weights_only=False)
+    assert latest_checkpoint(run).name == "model_1.pt" and first["iterations_done"] == 2
+
+    # Loading restores the optimizer state exactly (Adam moments included) and the iteration count.
+    cfg = load_run_config(run)
+    env = make_env(cfg)
+    runner = Runner(env, rsl_rl_config(cfg), log_dir=str(tmp_path / "scratch"), progress=False)
+    runner.load(str(latest_checkpoint(run)))
+    assert runner.current_learning_iteration == 2
+    loaded = _optimizer_tensors(runner.alg.optimizer.state_dict())
+    saved = _optimizer_tensors(first["optimizer_state_dict"])
+    assert loaded and all(torch.equal(a, b) for a, b in zip(loaded, saved, strict=True))
+
+    train(load_run_config(run, ["resume=true", "max_iterations=4"]))
+    final = torch.load(latest_checkpoint(run), weights_only=False)
+    assert latest_checkpoint(run).name == "model_3.pt" and final["iterations_done"] == 4
+    assert not all(
+        torch.equal(a, b)
+        for a, b in zip(final["actor_state_dict"].values(), first["actor_state_dict"].values(), strict=True)
+    ), "resumed training did not update the policy"
+    # The resume logged to a second segment; together they cover iterations 0..3 once each.
+    assert [p.name for p in run_segments(run)] == ["train.mcap", "train.1.mcap"]
+    steps = [s for s, _ in read_run_scalars(run_segments(run))["Loss/learning_rate"]]
+    assert steps == [0, 1, 2, 3]
+
+
+def _mean(points: list[tuple[int, float]]) -> float:
+    return float(np.mean([v for _, v in points]))
+
+
+@pytest.mark.slow
+def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path) -> None:
+    """The CI learning check: ~80 s of PPO on the default task with a fixed seed."""
+    run = tmp_path / "learn"
+    train(small_config("num_envs=256", "max_iterations=80", "seed=1", f"run_dir={run}"))
+    curves = read_run_scalars(run_segments(run))
+    reward = curves["Train/mean_reward"]
+    tracking = curves["Episode_Reward/track_lin_vel_xy"]
+    # Measured at this seed: mean episode reward -0.7 -> ~6, tracking term 0.02 -> ~0.5.
+    assert _mean(reward[-5:]) > reward[0][1] + 3.0, reward
+    assert _mean(tracking[-5:]) > 5.0 * tracking[0][1], tracking
+
+    policy = export_run(run)
+    report = evaluate(
+        policy, run / "eval", settings=EvalSettings(seed=0, episodes=2, duration_s=5.0, video=False)
+    )
+    assert report["falls"] == 0, report
+    assert json.loads((run / "eval" / "report.json").read_text()) == report
