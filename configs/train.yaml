@@ -1,7 +1,7 @@
 defaults:
   - train_schema
-  - task: velocity_flat_tiny_quad
   - robot: tiny_quad
+  - task: velocity_flat_tiny_quad
   - algo: ppo
   - backend: native
   - _self_

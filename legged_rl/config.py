@@ -46,7 +46,7 @@ class RobotConfig:
 
     name: str = MISSING
     mjcf: str = MISSING
-    """Path to the training MJCF, relative to the repository root."""
+    """Training MJCF: a path relative to the repository root, or `pkg://<package>/<file>`."""
     joint_names: list[str] = MISSING
     default_joint_pos: list[float] = MISSING
     kp: list[float] = MISSING
@@ -124,7 +124,11 @@ class BackendConfig:
 
     name: str = "native"
     num_threads: int = 0
-    """Worker threads; 0 uses every core."""
+    """native: worker threads; 0 uses every core."""
+    x64: bool = False
+    """mjx: run JAX in float64 (MJX defaults to float32)."""
+    num_devices: int = 1
+    """mjx: shard the envs over this many JAX devices; 0 uses all."""
 
 
 @dataclass

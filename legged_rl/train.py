@@ -18,9 +18,10 @@ from omegaconf import OmegaConf
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from legged_rl import registry
+from legged_rl import distributed, registry
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import REPO_ROOT, TrainConfig
+from legged_rl.distributed import DistInfo
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.logging.progress import ProgressBar
 
@@ -107,6 +108,23 @@ class Runner(OnPolicyRunner):
             )
             self.logger.git_status_repos = old.git_status_repos
 
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's multi-GPU setup for CPU ranks under torchrun: gloo and "cpu", not NCCL and cuda:<rank>."""
+        info = distributed.init()
+        self.is_distributed = info.enabled
+        # The Logger multiplies the collection size by this, so rank 0's throughput counts every rank.
+        self.gpu_world_size = info.world_size
+        self.gpu_global_rank = info.rank
+        self.gpu_local_rank = info.local_rank
+        if info.enabled and self.device != "cpu":
+            raise ValueError(f"distributed training runs on cpu ranks, not on '{self.device}'")
+        # PPO reads this to all-reduce gradients and the KL and to broadcast the adaptive learning rate.
+        self.cfg["multi_gpu"] = (
+            {"global_rank": info.rank, "local_rank": info.local_rank, "world_size": info.world_size}
+            if info.enabled
+            else None
+        )
+
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
@@ -175,8 +193,26 @@ def default_run_dir(cfg: TrainConfig) -> Path:
     return REPO_ROOT / "runs" / cfg.task.name / datetime.now().strftime("%Y%m%d-%H%M%S")
 
 
+def rank_config(cfg: TrainConfig, info: DistInfo) -> TrainConfig:
+    """One rank's config: its own env seed, and its share of the machine's cores for the backend."""
+    if not info.enabled:
+        return cfg
+    backend = cfg.backend
+    if backend.num_threads == 0:  # 0 means every core, which N ranks on one machine would oversubscribe
+        backend = dataclasses.replace(backend, num_threads=distributed.threads_per_rank(info))
+    return dataclasses.replace(cfg, seed=cfg.seed + info.rank, backend=backend)
+
+
 def train(cfg: TrainConfig) -> Path:
-    """Train (or resume) a run; returns the run folder."""
+    """Train (or resume) a run; returns the run folder. Under torchrun, each rank runs this."""
+    info = distributed.init()
+    try:
+        return _train(cfg, info)
+    finally:
+        distributed.destroy()
+
+
+def _train(cfg: TrainConfig, info: DistInfo) -> Path:
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     if cfg.resume:
         if not cfg.run_dir:
@@ -186,11 +222,15 @@ def train(cfg: TrainConfig) -> Path:
         raise UserError(
             f"{run_dir} already holds a run; pass resume=true to continue it or pick another run_dir"
         )
-    run_dir.mkdir(parents=True, exist_ok=True)
+    if info.is_main:  # only rank 0 writes the run folder
+        run_dir.mkdir(parents=True, exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
 
-    seed_everything(cfg.seed)
-    env = make_env(cfg)
+    if info.enabled:
+        torch.set_num_threads(distributed.threads_per_rank(info))
+    # Ranks explore differently (env commands, resets, action noise); rank 0's model is broadcast in learn().
+    seed_everything(cfg.seed + info.rank)
+    env = make_env(rank_config(cfg, info))
     # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
     with contextlib.redirect_stdout(io.StringIO()):
         runner = Runner(env, rsl_rl_config(cfg), log_dir=str(run_dir), progress=cfg.progress)
@@ -203,8 +243,10 @@ def train(cfg: TrainConfig) -> Path:
             f"run already has {runner.current_learning_iteration} iterations; raise max_iterations"
         )
     # Written only once the run is sure to go ahead: a failed resume leaves the run as it was.
-    config_text = yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg)))
-    atomic_write_text(run_dir / CONFIG_FILE, config_text)
-    print(f"training {cfg.task.name}: {env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
+    if info.is_main:
+        config_text = yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg)))
+        atomic_write_text(run_dir / CONFIG_FILE, config_text)
+        envs = f"{info.world_size} x {env.num_envs}" if info.enabled else f"{env.num_envs}"
+        print(f"training {cfg.task.name}: {envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
     runner.learn(num_learning_iterations=remaining)
     return run_dir

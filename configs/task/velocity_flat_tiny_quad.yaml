@@ -1,4 +1,6 @@
-# @package task
+defaults:
+  - override /robot@_global_.robot: tiny_quad
+
 # Joystick velocity tracking on flat ground for the TinyQuad; the CI and quickstart default.
 name: velocity_flat_tiny_quad
 description: TinyQuad (8 joints) tracks vx, vy and yaw-rate commands on flat ground

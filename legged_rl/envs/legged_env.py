@@ -15,20 +15,21 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from legged_rl.config import REPO_ROOT, ObsTerm, TrainConfig
+from legged_rl.config import ObsTerm, TrainConfig
 from legged_rl.envs import observations as obs_terms
-from legged_rl.envs.backends import make_backend
+from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import VelocityCommand
 from legged_rl.envs.math import rotate_inverse, yaw_quat
-from legged_rl.sim.model import SensorRequest, apply_pd_gains, build_model, map_joints, root_joint_adr
+from legged_rl.sim.model import (
+    SensorRequest,
+    apply_pd_gains,
+    build_model,
+    map_joints,
+    resolve_asset,
+    root_joint_adr,
+)
 
 RewardFn = Callable[["LeggedEnv"], torch.Tensor]
-
-_UNSTABLE_WARNINGS = [
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-]
 
 
 class LeggedEnv(VecEnv):
@@ -46,7 +47,7 @@ class LeggedEnv(VecEnv):
         self.add_noise = True
 
         robot = self.robot_cfg
-        self.model = build_model(REPO_ROOT / robot.mjcf, self.sensors())
+        self.model = build_model(resolve_asset(robot.mjcf), self.sensors())
         self.model.opt.timestep = robot.sim_dt_s
         self.joints = map_joints(self.model, robot.joint_names)
         n = len(robot.joint_names)
@@ -62,14 +63,8 @@ class LeggedEnv(VecEnv):
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
         self.backend = make_backend(cfg.backend, self.model, self.num_envs)
 
-        # Zero-copy torch views of the backend's live arrays.
-        self.qpos = torch.from_numpy(self.backend.qpos)
-        self.qvel = torch.from_numpy(self.backend.qvel)
-        self.ctrl = torch.from_numpy(self.backend.ctrl)
-        self.actuator_force = torch.from_numpy(self.backend.actuator_force)
-        self.sensordata = torch.from_numpy(self.backend.sensordata)
-        self._warnings = self.backend.batch.bind("warning")
-        self._warning_counts = self._warnings[:, _UNSTABLE_WARNINGS, 0].copy()
+        self.views = BackendViews(self.backend)
+        self.ctrl = torch.zeros(self.num_envs, self.model.nu, dtype=torch.float64)
 
         self.num_actions = n
         self.control_dt_s = robot.sim_dt_s * robot.decimation
@@ -111,6 +106,23 @@ class LeggedEnv(VecEnv):
         tilt = torch.acos(torch.clamp(-self.projected_gravity[:, 2], -1.0, 1.0))
         return (height < self.robot_cfg.min_base_height_m) | (tilt > self.robot_cfg.max_tilt_rad)
 
+    # ----- simulator state (torch views over the backend) -----
+    @property
+    def qpos(self) -> torch.Tensor:
+        return self.views.qpos
+
+    @property
+    def qvel(self) -> torch.Tensor:
+        return self.views.qvel
+
+    @property
+    def actuator_force(self) -> torch.Tensor:
+        return self.views.actuator_force
+
+    @property
+    def sensordata(self) -> torch.Tensor:
+        return self.views.sensordata
+
     # ----- derived state -----
     @property
     def base_quat(self) -> torch.Tensor:
@@ -151,7 +163,9 @@ class LeggedEnv(VecEnv):
         self.action = actions.to(torch.float64)
         self.prev_joint_vel = self.joint_vel.clone()
         self.ctrl[:, self.act_idx] = self.default_joint_pos + self.action_scale * self.action
+        self.backend.set_ctrl(self.ctrl.numpy())
         self.backend.step(self.robot_cfg.decimation)
+        self.views.refresh()
         self.episode_length_buf += 1
 
         exploded = self._exploded()
@@ -199,11 +213,8 @@ class LeggedEnv(VecEnv):
         return total
 
     def _exploded(self) -> torch.Tensor:
-        """Envs MuJoCo flagged as unstable this step (it resets them itself) or with absurd state."""
-        counts = self._warnings[:, _UNSTABLE_WARNINGS, 0]
-        flagged = (counts != self._warning_counts).any(axis=1)
-        self._warning_counts = counts.copy()
-        bad = torch.from_numpy(flagged)
+        """Envs MuJoCo warned about this step, or whose state is not finite or absurdly fast."""
+        bad = torch.from_numpy(self.backend.unstable())
         bad |= ~torch.isfinite(self.qpos).all(dim=1) | ~torch.isfinite(self.qvel).all(dim=1)
         bad |= (self.qvel.abs() > self.task_cfg.max_qvel).any(dim=1)
         return bad
@@ -228,9 +239,8 @@ class LeggedEnv(VecEnv):
         """Reset envs to the default pose at a random heading, with small joint and velocity noise."""
         n = len(ids)
         robot, task = self.robot_cfg, self.task_cfg
-        self.backend.reset(ids.numpy())
         g = self.generator
-        qpos = self.qpos[ids]
+        qpos = torch.from_numpy(self.model.qpos0).repeat(n, 1)
         qpos[:, self.root_qpos : self.root_qpos + 3] = torch.tensor(
             [0.0, 0.0, robot.init_base_height_m], dtype=torch.float64
         )
@@ -240,11 +250,11 @@ class LeggedEnv(VecEnv):
             torch.rand(n, self.num_actions, generator=g, dtype=torch.float64) * 2 - 1
         ) * task.reset_joint_noise_rad
         qpos[:, self.qpos_idx] = self.default_joint_pos + noise
-        qvel = torch.zeros_like(self.qvel[ids])
+        qvel = torch.zeros(n, self.model.nv, dtype=torch.float64)
         base_noise = (torch.rand(n, 6, generator=g, dtype=torch.float64) * 2 - 1) * task.reset_base_vel_noise
         qvel[:, self.root_dof : self.root_dof + 6] = base_noise
-        self.qpos[ids] = qpos
-        self.qvel[ids] = qvel
+        self.backend.reset_to(ids.numpy(), qpos.numpy(), qvel.numpy())
+        self.views.refresh()
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
         self.action[ids] = 0.0
         self.last_action[ids] = 0.0

@@ -19,9 +19,14 @@ import onnxruntime as ort
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.logging.mcap_log import McapLog
-from legged_rl.sim.model import ModelError, apply_pd_gains, build_model, map_joints, root_joint_adr
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from legged_rl.sim.model import (
+    ModelError,
+    apply_pd_gains,
+    build_model,
+    map_joints,
+    resolve_asset,
+    root_joint_adr,
+)
 
 
 def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
@@ -56,7 +61,7 @@ class Sim2Sim:
     def __init__(self, policy_path: Path, model_path: Path | None = None) -> None:
         self.session, self.contract = load_policy(Path(policy_path))
         c = self.contract
-        self.model_path = Path(model_path) if model_path else REPO_ROOT / c.default_model
+        self.model_path = Path(model_path) if model_path else resolve_asset(c.default_model)
         self.model = build_model(self.model_path)
         self.model.opt.timestep = c.sim_dt_s
         self.joints = map_joints(self.model, c.joint_names)

@@ -6,6 +6,7 @@ what makes "same state + same action = same next state" hold between the two.
 
 from __future__ import annotations
 
+import importlib.resources
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,24 @@ import numpy as np
 
 class ModelError(ValueError):
     """An MJCF that does not load, or that lacks what a task or a policy contract needs."""
+
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+PACKAGE_SCHEME = "pkg://"
+
+
+def resolve_asset(path: str | Path) -> Path:
+    """Resolve an MJCF reference: `pkg://<package>/<file>` (an installed data package, e.g. the
+    humanoid models), a path relative to the repository root, or an absolute path."""
+    text = str(path)
+    if text.startswith(PACKAGE_SCHEME):
+        package, _, rel = text[len(PACKAGE_SCHEME) :].partition("/")
+        try:
+            return Path(str(importlib.resources.files(package).joinpath(rel)))
+        except ModuleNotFoundError as err:
+            raise ModelError(f"{text}: package '{package}' is not installed") from err
+    p = Path(text)
+    return p if p.is_absolute() else REPO_ROOT / p
 
 
 @dataclass(frozen=True)

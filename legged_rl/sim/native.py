@@ -12,11 +12,19 @@ import mujoco
 import numpy as np
 from mjbatch import Batch
 
+UNSTABLE_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
+
 
 class NativeBackend:
     """Batched MuJoCo C. Views: qpos, qvel, ctrl, actuator_force, sensordata (all float64)."""
 
     name = "native"
+    live_views = True
+    """The arrays below stay valid across steps (the env wraps them once)."""
 
     def __init__(self, model: mujoco.MjModel, num_envs: int, num_threads: int = 0) -> None:
         threads = num_threads or os.cpu_count() or 1
@@ -29,13 +37,31 @@ class NativeBackend:
         self.actuator_force = self.batch.bind("actuator_force")
         self.sensordata = self.batch.bind("sensordata")
         self.state = self.batch.bind("state")
+        self._warnings = self.batch.bind("warning")
+        self._warning_counts = self._warnings[:, UNSTABLE_WARNINGS, 0].copy()
+
+    def set_ctrl(self, ctrl: np.ndarray) -> None:
+        self.ctrl[:] = ctrl
 
     def step(self, nstep: int) -> None:
         self.batch.step(nstep=nstep)
 
     def reset(self, ids: np.ndarray, keyframe: int = -1) -> None:
-        """Reset the given envs to the model's qpos0 (or a keyframe); the caller then writes the state."""
+        """Reset the given envs to the model's qpos0 (or a keyframe)."""
         self.batch.reset(np.ascontiguousarray(ids, dtype=np.int64), keyframe=keyframe)
+
+    def reset_to(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Reset envs `ids` and start them from the given (len(ids), nq) / (len(ids), nv) state."""
+        self.reset(ids)
+        self.qpos[ids] = qpos
+        self.qvel[ids] = qvel
+
+    def unstable(self) -> np.ndarray:
+        """(num_envs,) bool: envs MuJoCo warned about (bad qpos/qvel/qacc) since the last call."""
+        counts = self._warnings[:, UNSTABLE_WARNINGS, 0]
+        flagged = (counts != self._warning_counts).any(axis=1)
+        self._warning_counts = counts.copy()
+        return flagged
 
     def expand(self, field: str) -> np.ndarray:
         """Per-env values of an MjModel field, for domain randomisation without model copies."""

@@ -1,0 +1,46 @@
+defaults:
+  - override /robot@_global_.robot: g1_feet
+
+# Joystick velocity tracking on flat ground for the 29-joint G1 (feet-only collision model).
+# A starting point and the benchmark task: the reward set is the quadruped one; the humanoid
+# recipe (gait phase, posture) comes with the locomotion issue.
+name: velocity_flat_g1
+description: Unitree G1 (29 joints, feet-only collisions) tracks vx, vy and yaw-rate commands on flat ground
+entry_point: tasks.locomotion.velocity:VelocityTask
+episode_length_s: 20.0
+commands:
+  lin_vel_x: [-0.5, 1.0]
+  lin_vel_y: [-0.3, 0.3]
+  ang_vel_yaw: [-1.0, 1.0]
+  resample_s: 5.0
+  standing_fraction: 0.1
+policy_obs:
+  - {name: base_ang_vel, scale: 0.25, noise: 0.2}
+  - {name: projected_gravity, scale: 1.0, noise: 0.05}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+  - {name: joint_vel, scale: 0.05, noise: 1.5}
+  - {name: last_action, scale: 1.0}
+critic_obs:
+  - {name: base_lin_vel, scale: 2.0}
+  - {name: base_ang_vel, scale: 0.25}
+  - {name: projected_gravity, scale: 1.0}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0}
+  - {name: joint_vel, scale: 0.05}
+  - {name: last_action, scale: 1.0}
+  - {name: foot_contact, scale: 1.0}
+  - {name: base_height, scale: 1.0}
+rewards:
+  track_lin_vel_xy: 1.5
+  track_ang_vel_z: 0.75
+  lin_vel_z: -2.0
+  ang_vel_xy: -0.05
+  flat_orientation: -2.0
+  torques: -2.0e-4
+  joint_acc: -2.5e-7
+  action_rate: -0.01
+  feet_air_time: 0.0
+  termination: -10.0
+tracking_sigma: 0.25
+feet_air_time_target_s: 0.4
