@@ -75,6 +75,18 @@ def _cmd_plot(args: argparse.Namespace) -> None:
         print(path)
 
 
+def _cmd_bench(args: argparse.Namespace) -> None:
+    from legged_rl.bench.throughput import format_table, run_benchmark, write_json
+
+    report = run_benchmark(
+        args.robot, args.num_envs, args.seconds, args.skip_mjx, args.skip_ppo, verbose=True
+    )
+    print(format_table(report))
+    if args.json:
+        write_json(report, Path(args.json))
+        print(f"json: {args.json}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="legged-rl", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -105,6 +117,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", help="run folder or .mcap file")
     p.add_argument("--out", help="output folder (default RUN/plots)")
     p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser("bench", help="throughput table: raw physics, native env, MJX env, PPO")
+    p.add_argument("--robot", nargs="+", help="tiny_quad, g1_feet (default: both)")
+    p.add_argument("--num-envs", nargs="+", type=int, help="batch sizes (default: 256 1024 4096)")
+    p.add_argument("--seconds", type=float, default=5.0, help="measurement time of each part")
+    p.add_argument("--json", help="also write the results and the machine description here")
+    p.add_argument("--skip-mjx", action="store_true", help="leave out the MJX env (slow to compile)")
+    p.add_argument("--skip-ppo", action="store_true", help="leave out end-to-end PPO")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

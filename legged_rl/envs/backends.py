@@ -35,8 +35,9 @@ def to_torch(array) -> torch.Tensor:
     if isinstance(array, np.ndarray):
         return torch.from_numpy(array)
     if len(array.sharding.device_set) > 1:  # a sharded JAX array has no single buffer to share
-        return torch.from_numpy(np.asarray(array))
-    tensor = torch.from_dlpack(array)  # read-only by convention: writing would mutate JAX's buffer
+        tensor = torch.from_numpy(np.array(array))
+    else:
+        tensor = torch.from_dlpack(array)  # read-only by convention: writing would mutate JAX's buffer
     return tensor if tensor.dtype == torch.float64 else tensor.double()
 
 

@@ -181,6 +181,9 @@ class LeggedEnv(VecEnv):
         if len(done_ids) > 0:
             extras["log"] = self._episode_log(done_ids, terminated, exploded)
             self._reset(done_ids)
+        compile_s = getattr(self.backend, "compile_time_s", None)
+        if compile_s is not None:  # MJX: the one-off jit compile time, reported in the run's log
+            extras["log"]["Perf/mjx_compile_s"] = compile_s
         return self.get_observations(), reward.float(), done.float(), extras
 
     # ----- internals -----

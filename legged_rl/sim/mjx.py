@@ -38,7 +38,10 @@ class MjxBackend:
             raise ValueError(f"num_envs={num_envs} does not split evenly over {len(devices)} devices")
         self.devices = devices
         # One mesh axis over the env batch: each device steps num_envs / n_devices envs.
-        self.sharding = NamedSharding(Mesh(np.array(devices), ("envs",)), PartitionSpec("envs"))
+        mesh = Mesh(np.array(devices), ("envs",))
+        self.sharding = NamedSharding(mesh, PartitionSpec("envs"))
+        if len(devices) > 1:  # every device needs the (shared) model next to its envs
+            self.mx = jax.device_put(self.mx, NamedSharding(mesh, PartitionSpec()))
         self._template = mjx.make_data(self.mx)
         batched = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), self._template)
         self.data = self._shard(batched)
