@@ -1,4 +1,4 @@
-"""`legged-rl` command line: train, export, eval, list, plot.
+"""`legged-rl` command line: train, export, eval, list, plot, bench.
 
 Bad input (unknown task, malformed override, missing checkpoint, a policy that does not fit a
 model, an MJCF that does not load) prints one line and exits 2; no traceback.
@@ -29,7 +29,10 @@ def _cmd_train(args: argparse.Namespace) -> None:
     else:
         cfg = compose_config(overrides)
     run_dir = train(cfg)
-    print(f"run: {run_dir}")
+    from legged_rl import distributed
+
+    if distributed.from_env().is_main:  # under torchrun, one line for the whole job
+        print(f"run: {run_dir}")
 
 
 def _cmd_export(args: argparse.Namespace) -> None:

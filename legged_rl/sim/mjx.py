@@ -3,6 +3,10 @@
 All substeps of a control step run in one `jax.lax.scan`; one compile per run (timed, reported as
 `compile_time_s`). Envs can be sharded over several JAX devices along the batch axis. On a CPU
 this is the slow path (see docs/benchmarks.md); it is what carries a task to accelerators.
+
+Known problem (jaxlib 0.10.2 on this 2-core CPU): from about 256 envs on, executing these programs
+can deadlock inside XLA's CPU runtime (every thread parked in a futex, no CPU use). 128 envs and
+fewer ran reliably here; turning off async dispatch or Eigen threading did not cure it.
 """
 
 from __future__ import annotations
