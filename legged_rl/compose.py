@@ -13,8 +13,8 @@ from legged_rl import registry
 from legged_rl.config import CONFIG_DIR, TrainConfig, register_configs
 
 
-class UserError(Exception):
-    """Bad input from the user: printed as one line, exit code 2."""
+class UserError(ValueError):
+    """Bad input from the user (config, paths, files): printed as one line, exit code 2."""
 
 
 def check_override_syntax(overrides: Sequence[str]) -> None:

@@ -101,6 +101,12 @@ def test_unknown_config_key(tmp_path: Path) -> None:
     assert not (tmp_path / "run").exists()
 
 
+def test_config_the_env_rejects_is_a_one_line_error(tmp_path: Path) -> None:
+    # Hydra accepts a new reward key; the env knows no such term and says which ones exist.
+    result = train_error(tmp_path, "+task.rewards.foo=1.0")
+    assert_one_line_error(result, "train", "unknown reward terms ['foo']", "track_lin_vel_xy")
+
+
 def test_wrong_type_names_key_value_and_expected_type(tmp_path: Path) -> None:
     line = assert_one_line_error(train_error(tmp_path, "num_envs=abc"), "train", "num_envs", "abc")
     assert "int" in line.lower(), f"the expected type is not named: {line!r}"

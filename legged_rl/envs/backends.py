@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import torch
 
+from legged_rl.compose import UserError
 from legged_rl.config import BackendConfig
 
 BACKENDS = ("native", "mjx")
@@ -27,7 +28,7 @@ def make_backend(cfg: BackendConfig, model: mujoco.MjModel, num_envs: int):
         if cfg.x64:
             mjx_backend.enable_x64()
         return mjx_backend.MjxBackend(model, num_envs, num_devices=cfg.num_devices)
-    raise ValueError(f"unknown backend '{cfg.name}' (available: {', '.join(BACKENDS)})")
+    raise UserError(f"unknown backend '{cfg.name}' (available: {', '.join(BACKENDS)})")
 
 
 def to_torch(array) -> torch.Tensor:

@@ -15,6 +15,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from legged_rl.compose import UserError
 from legged_rl.config import ObsTerm, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
@@ -53,7 +54,7 @@ class LeggedEnv(VecEnv):
         n = len(robot.joint_names)
         for key in ("default_joint_pos", "kp", "kd", "torque_limit"):
             if len(getattr(robot, key)) != n:
-                raise ValueError(f"robot.{key} has {len(getattr(robot, key))} entries for {n} joints")
+                raise UserError(f"robot.{key} has {len(getattr(robot, key))} entries for {n} joints")
         apply_pd_gains(
             self.model, self.joints, np.array(robot.kp), np.array(robot.kd), np.array(robot.torque_limit)
         )
@@ -90,7 +91,7 @@ class LeggedEnv(VecEnv):
         self.reward_weights = dict(self.task_cfg.rewards)
         unknown = sorted(set(self.reward_weights) - set(self.reward_functions))
         if unknown:
-            raise ValueError(f"unknown reward terms {unknown} (known: {sorted(self.reward_functions)})")
+            raise UserError(f"unknown reward terms {unknown} (known: {sorted(self.reward_functions)})")
         self.episode_sums = {k: torch.zeros(self.num_envs, dtype=torch.float64) for k in self.reward_weights}
         self.exploded_total = 0
         self.reset_all()
@@ -190,10 +191,10 @@ class LeggedEnv(VecEnv):
     def _check_obs_terms(self) -> None:
         for term in self.task_cfg.policy_obs:
             if term.name not in obs_terms.DEPLOYABLE:
-                raise ValueError(f"policy observation '{term.name}' is not deployable on a real robot")
+                raise UserError(f"policy observation '{term.name}' is not deployable on a real robot")
         for term in self.task_cfg.critic_obs:
             if term.name not in obs_terms.ALL_TERMS:
-                raise ValueError(f"unknown observation term '{term.name}'")
+                raise UserError(f"unknown observation term '{term.name}'")
 
     def _observe(self, terms: list[ObsTerm], noise: bool) -> torch.Tensor:
         parts = []
