@@ -47,6 +47,12 @@ def _cmd_eval(args: argparse.Namespace) -> None:
 
     policy = Path(args.policy)
     out = Path(args.out) if args.out else policy.parent / "eval"
+    if args.success:
+        _eval_success(policy, out, args)
+        return
+    if args.track:
+        _eval_track(policy, out, args)
+        return
     settings = EvalSettings(
         seed=args.seed, episodes=args.episodes, duration_s=args.duration, video=not args.no_video
     )
@@ -59,6 +65,42 @@ def _cmd_eval(args: argparse.Namespace) -> None:
     print(f"report: {out / 'report.json'}")
     print(f"rollout: {report['rollout_mcap']}")
     print(f"video: {report['video'] or report['video_note']}")
+
+
+def _eval_success(policy: Path, out: Path, args: argparse.Namespace) -> None:
+    from legged_rl.eval.sim2sim import load_policy
+    from legged_rl.eval.success import sim2sim_success
+    from legged_rl.sim.model import resolve_asset
+
+    contract = load_policy(policy)[1]
+    target = args.model or contract.target_model or contract.default_model
+    report = sim2sim_success(policy, out, resolve_asset(target), seed=args.seed, video=not args.no_video)
+    v = report["verdict"]
+    verdict = "PASS" if v["success"] else "FAIL"
+    print(
+        f"sim2sim success: {verdict} on {target}: falls {v['falls']}/{v['episodes']}, "
+        f"lin vel RMSE {v['lin_vel_rmse_mps']:.3f} m/s (< {v['criteria']['max_lin_vel_rmse_mps']}), "
+        f"yaw rate RMSE {v['yaw_rate_rmse_radps']:.3f} rad/s (< {v['criteria']['max_yaw_rate_rmse_radps']})"
+    )
+    print(f"report: {out / 'report.json'}")
+
+
+def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
+    from legged_rl.eval.sim2sim import load_policy
+    from legged_rl.eval.track import TrackSettings, evaluate_track
+    from legged_rl.sim.model import resolve_asset
+
+    contract = load_policy(policy)[1]
+    target = args.model or contract.target_model or contract.default_model
+    settings = TrackSettings(seed=args.seed, speed_mps=args.speed)
+    report = evaluate_track(policy, out, resolve_asset(target), settings)
+    for walk in report["tracks"]:
+        passed = walk["difficulty_passed"]
+        means = ", ".join(f"{k} {v:.3g}" for k, v in walk["passed_means"].items())
+        shown = "none" if passed is None else f"{passed:.2f} ({means})"
+        where = f"{walk['outcome']} at x = {walk['distance_m']:.1f} m"
+        print(f"{walk['terrain']:12s} passed difficulty {shown}; {where}")
+    print(f"report: {out / 'track_report.json'}")
 
 
 def _cmd_list(args: argparse.Namespace) -> None:
@@ -111,6 +153,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=20.0, help="seconds per episode")
     p.add_argument("--out", help="output folder (default: next to the policy, eval/)")
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument(
+        "--success",
+        action="store_true",
+        help="the sim2sim success protocol (10 x 20 s, fixed command ranges) on the robot's target model",
+    )
+    p.add_argument(
+        "--track",
+        action="store_true",
+        help="walk seeded tracks of rising difficulty (rough, slopes, stairs, blocks) on the target model",
+    )
+    p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("list", help="list every task")

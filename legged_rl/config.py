@@ -12,6 +12,8 @@ from pathlib import Path
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from legged_rl.terrain.config import TerrainConfig
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = REPO_ROOT / "configs"
 
@@ -47,6 +49,8 @@ class RobotConfig:
     name: str = MISSING
     mjcf: str = MISSING
     """Training MJCF: a path relative to the repository root, or `pkg://<package>/<file>`."""
+    sim2sim_mjcf: str = ""
+    """The sim2sim target: another model of the same robot the policy never trained on (may be empty)."""
     joint_names: list[str] = MISSING
     default_joint_pos: list[float] = MISSING
     kp: list[float] = MISSING
@@ -59,14 +63,56 @@ class RobotConfig:
     """Joint target = default_joint_pos + action_scale * action (rad)."""
     imu_site: str = "imu"
     foot_sites: list[str] = field(default_factory=list)
+    """One site per foot, at the sole: foot position and velocity (height, slip) are read there."""
+    foot_bodies: list[str] = field(default_factory=list)
+    """The body of each foot, in foot_sites order: a contact sensor on it says the foot is down."""
+    undesired_contact_bodies: list[str] = field(default_factory=list)
+    """Bodies that should never touch anything (thighs, shanks, torso)."""
+    contact_threshold_n: float = 1.0
+    """A body is in contact when the normal force on it exceeds this."""
     init_base_height_m: float = MISSING
     sim_dt_s: float = 0.005
     decimation: int = 4
+    integrator: str = ""
+    """Override the MJCF's integrator ("euler", "implicitfast", ...); empty keeps the file's."""
     """Physics substeps per control step."""
     min_base_height_m: float = MISSING
     """A base below this height counts as a fall."""
     max_tilt_rad: float = 1.0
     """A base tilted further than this from upright counts as a fall."""
+
+
+@dataclass
+class RandomizationConfig:
+    """Domain randomisation, drawn per env when the env is built (ranges are [low, high])."""
+
+    friction: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    """Scale of every geom's sliding friction."""
+    added_base_mass_kg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    base_com_offset_m: float = 0.0
+    """Half-width of a uniform shift of the base's centre of mass, per axis."""
+    kp_scale: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    """Motor strength: scale of the policy joints' position gain."""
+    kd_scale: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    joint_damping_scale: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    armature_scale: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    action_latency_steps: list[int] = field(default_factory=lambda: [0, 0])
+    """Control steps between the policy's action and the motors seeing it, drawn per env at reset."""
+    push_interval_s: float = 0.0
+    """Seconds between random base-velocity kicks; 0 turns pushes off."""
+    push_vel_xy_mps: float = 0.5
+    """Half-width of the planar velocity kick."""
+
+
+@dataclass
+class HeightScanConfig:
+    """Terrain heights sampled on a yaw-aligned grid around the base (privileged observation)."""
+
+    size_x_m: float = 1.6
+    size_y_m: float = 1.0
+    resolution_m: float = 0.1
+    offset_m: float = 0.5
+    """Subtracted from base height minus terrain height, so flat ground at nominal height reads ~0."""
 
 
 @dataclass
@@ -86,6 +132,18 @@ class TaskConfig:
     tracking_sigma: float = 0.25
     """Width of the exp kernel of the velocity tracking terms, (m/s)^2."""
     feet_air_time_target_s: float = 0.2
+    base_height_target_m: float = 0.0
+    """For `base_height`: the base's height above the terrain under it."""
+    soft_joint_limit: float = 0.9
+    """For `joint_limits`: fraction of each joint's range beyond which the penalty starts."""
+    gait_period_s: float = 0.8
+    """For the gait clock (`gait_phase` observation, `gait_contact` reward): one full stride."""
+    foot_clearance_target_m: float = 0.08
+    """For `feet_clearance`: swing-foot height above the terrain to reach."""
+    deviation_joints: list[str] = field(default_factory=list)
+    """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    height_scan: HeightScanConfig = field(default_factory=HeightScanConfig)
     reset_joint_noise_rad: float = 0.1
     reset_base_vel_noise: float = 0.1
     max_qvel: float = 1000.0
@@ -149,6 +207,7 @@ class TrainConfig:
     robot: RobotConfig = MISSING
     algo: AlgoConfig = MISSING
     backend: BackendConfig = MISSING
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
 
 
 def register_configs() -> None:

@@ -25,6 +25,12 @@ def _term_size(name: str, env: LeggedEnv) -> int:
         "last_action": n,
         "foot_contact": len(env.robot_cfg.foot_sites),
         "base_height": 1,
+        "gait_phase": 2,
+        "height_scan": len(env.height_scan_points),
+        "friction_scale": 1,
+        "added_mass": 1,
+        "com_offset": 3,
+        "motor_strength": 2,
     }
     return sizes[name]
 
@@ -91,11 +97,21 @@ def test_fall_is_a_termination_not_a_timeout() -> None:
     assert extras["log"]["Env/exploded_resets_total"] == 0.0, "a fall, not a numerical blow-up"
 
 
-def test_privileged_term_in_policy_group_is_rejected() -> None:
-    cfg = small_config("task.policy_obs.0.name=base_lin_vel")
-    assert cfg.task.policy_obs[0].name == "base_lin_vel"
-    with pytest.raises(ValueError, match="base_lin_vel"):
+@pytest.mark.parametrize("term", sorted(obs_terms.PRIVILEGED))
+def test_privileged_term_in_policy_group_is_rejected(term: str) -> None:
+    cfg = small_config(f"task.policy_obs.0.name={term}")
+    assert cfg.task.policy_obs[0].name == term
+    with pytest.raises(ValueError, match=term):
         make_env(cfg)
+
+
+@pytest.mark.parametrize("task", registry.task_names())
+def test_no_task_feeds_its_policy_a_privileged_term(task: str) -> None:
+    cfg = small_config(f"task={task}")
+    policy_terms = {t.name for t in cfg.task.policy_obs}
+    assert policy_terms <= set(obs_terms.DEPLOYABLE), policy_terms - set(obs_terms.DEPLOYABLE)
+    assert not policy_terms & set(obs_terms.PRIVILEGED)
+    assert "base_lin_vel" not in policy_terms
 
 
 def _rollout(seed: int, steps: int = 20) -> list[torch.Tensor]:

@@ -9,6 +9,8 @@ torque_limit: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
 action_scale: 0.25
 imu_site: imu
 foot_sites: [FL_foot, FR_foot, RL_foot, RR_foot]
+# Only the feet collide on the calves, so a calf's contact is its foot's.
+foot_bodies: [FL_calf, FR_calf, RL_calf, RR_calf]
 init_base_height_m: 0.21
 sim_dt_s: 0.005
 decimation: 4

@@ -21,11 +21,13 @@ from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import VelocityCommand
 from legged_rl.envs.math import rotate_inverse, yaw_quat
+from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
+from legged_rl.envs.terrain import EnvTerrain
 from legged_rl.sim.model import (
     SensorRequest,
-    apply_pd_gains,
-    build_model,
-    map_joints,
+    held_joints,
+    home_qpos,
+    prepare_model,
     resolve_asset,
     root_joint_adr,
 )
@@ -48,16 +50,27 @@ class LeggedEnv(VecEnv):
         self.add_noise = True
 
         robot = self.robot_cfg
-        self.model = build_model(resolve_asset(robot.mjcf), self.sensors())
-        self.model.opt.timestep = robot.sim_dt_s
-        self.joints = map_joints(self.model, robot.joint_names)
         n = len(robot.joint_names)
         for key in ("default_joint_pos", "kp", "kd", "torque_limit"):
             if len(getattr(robot, key)) != n:
                 raise UserError(f"robot.{key} has {len(getattr(robot, key))} entries for {n} joints")
-        apply_pd_gains(
-            self.model, self.joints, np.array(robot.kp), np.array(robot.kd), np.array(robot.torque_limit)
+        if robot.foot_bodies and len(robot.foot_bodies) != len(robot.foot_sites):
+            raise UserError("robot.foot_bodies must name one body per entry of robot.foot_sites")
+        self.terrain = EnvTerrain(cfg.terrain, self.num_envs, self.generator)
+        # MuJoCo's subtree contact sensor has no MJX version: self-collisions are counted on native.
+        self._senses_self_contact = cfg.backend.name == "native"
+        self.model, self.joints = prepare_model(
+            resolve_asset(robot.mjcf),
+            robot.joint_names,
+            np.array(robot.kp),
+            np.array(robot.kd),
+            np.array(robot.torque_limit),
+            robot.sim_dt_s,
+            self.sensors(),
+            edit=self.terrain.edit_spec,
+            integrator=robot.integrator,
         )
+        self.held = held_joints(self.model, robot.joint_names)
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
         # MuJoCo would silently reset an unstable sim to its rest pose; keep the bad state visible
         # instead, so the env resets it itself and counts it.
@@ -65,7 +78,12 @@ class LeggedEnv(VecEnv):
         self.backend = make_backend(cfg.backend, self.model, self.num_envs)
 
         self.views = BackendViews(self.backend)
-        self.ctrl = torch.zeros(self.num_envs, self.model.nu, dtype=torch.float64)
+        # Every actuator starts at its joint's home pose; the policy's joints then follow the policy,
+        # the others (e.g. a humanoid's arms in a legs-only config) stay held there.
+        home = torch.from_numpy(home_qpos(self.model))
+        held_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[:, 0]]
+        self.ctrl = home[held_qpos].repeat(self.num_envs, 1)
+        self.base_body = int(self.model.jnt_bodyid[np.flatnonzero(self.model.jnt_type == 0)[0]])
 
         self.num_actions = n
         self.control_dt_s = robot.sim_dt_s * robot.decimation
@@ -82,10 +100,37 @@ class LeggedEnv(VecEnv):
         self.commands = VelocityCommand(
             self.task_cfg.commands, self.num_envs, self.control_dt_s, self.generator
         )
-        self.foot_sensor_idx = torch.as_tensor(
-            [self.model.sensor(f"{s}_touch").adr[0] for s in robot.foot_sites], dtype=torch.long
+        self.foot_contact_idx = self._sensor_adr([f"{b}_contact" for b in robot.foot_bodies], 1)
+        self.foot_pos_idx = self._sensor_adr([f"{s}_pos" for s in robot.foot_sites], 3)
+        self.foot_vel_idx = self._sensor_adr([f"{s}_linvel" for s in robot.foot_sites], 3)
+        self.undesired_idx = self._sensor_adr([f"{b}_contact" for b in robot.undesired_contact_bodies], 1)
+        self.self_contact_idx = self._sensor_adr(
+            ["robot_self_contact"] if self._senses_self_contact else [], 1
         )
         self.feet_air_time = torch.zeros(self.num_envs, len(robot.foot_sites), dtype=torch.float64)
+        joint_ids = self.model.dof_jntid[self.joints.dof_adr]
+        self.joint_range = torch.from_numpy(self.model.jnt_range[joint_ids].copy())
+        unknown = sorted(set(self.task_cfg.deviation_joints) - set(robot.joint_names))
+        if unknown:
+            raise UserError(f"task.deviation_joints {unknown} are not policy joints")
+        names = self.task_cfg.deviation_joints or robot.joint_names
+        self.deviation_joint_idx = torch.as_tensor([robot.joint_names.index(j) for j in names])
+
+        rand = self.task_cfg.randomization
+        randomizer = ModelRandomizer(rand, self.model, self.joints, self.base_body)
+        self.physics_params = randomizer.apply(self.backend, self.num_envs, self.generator)
+        self.action_delay = ActionDelay(rand, self.num_envs, n, self.generator)
+        self.pushes = Pushes(rand, self.num_envs, self.control_dt_s, self.generator)
+
+        scan = self.task_cfg.height_scan
+        xs = torch.arange(
+            -scan.size_x_m / 2, scan.size_x_m / 2 + 1e-9, scan.resolution_m, dtype=torch.float64
+        )
+        ys = torch.arange(
+            -scan.size_y_m / 2, scan.size_y_m / 2 + 1e-9, scan.resolution_m, dtype=torch.float64
+        )
+        self.height_scan_points = torch.cartesian_prod(xs, ys)
+        """(P, 2) height-scan sample points in the base's yaw frame."""
 
         self._check_obs_terms()
         self.reward_weights = dict(self.task_cfg.rewards)
@@ -98,8 +143,18 @@ class LeggedEnv(VecEnv):
 
     # ----- what a task may override -----
     def sensors(self) -> list[SensorRequest]:
-        """Sensors added to the model at build time: foot touch sensors for contacts and air time."""
-        return [SensorRequest("touch", site, f"{site}_touch") for site in self.robot_cfg.foot_sites]
+        """Sensors added at build time: foot contact, position and velocity; undesired contacts."""
+        robot = self.robot_cfg
+        return [
+            *(SensorRequest("body_touch", body, f"{body}_contact") for body in robot.foot_bodies),
+            *(SensorRequest("framepos", site, f"{site}_pos") for site in robot.foot_sites),
+            *(SensorRequest("framelinvel", site, f"{site}_linvel") for site in robot.foot_sites),
+            *(
+                SensorRequest("body_touch", body, f"{body}_contact")
+                for body in robot.undesired_contact_bodies
+            ),
+            *([SensorRequest("self_contact", "", "robot_self_contact")] if self._senses_self_contact else []),
+        ]
 
     def terminated(self) -> torch.Tensor:
         """A fall: base too low or tilted too far (both at once catch a robot sinking while upright)."""
@@ -147,8 +202,47 @@ class LeggedEnv(VecEnv):
         return self.actuator_force[:, self.act_idx]
 
     @property
+    def base_pos(self) -> torch.Tensor:
+        return self.qpos[:, self.root_qpos : self.root_qpos + 3]
+
+    @property
     def foot_contact(self) -> torch.Tensor:
-        return self.sensordata[:, self.foot_sensor_idx] > 1e-3
+        """(num_envs, feet) bool: the foot body presses on something (normal force over the threshold)."""
+        return self.sensordata[:, self.foot_contact_idx] > self.robot_cfg.contact_threshold_n
+
+    @property
+    def foot_pos(self) -> torch.Tensor:
+        """(num_envs, feet, 3) world positions of the foot sites."""
+        return self.sensordata[:, self.foot_pos_idx]
+
+    @property
+    def foot_vel(self) -> torch.Tensor:
+        """(num_envs, feet, 3) world linear velocities of the foot sites."""
+        return self.sensordata[:, self.foot_vel_idx]
+
+    @property
+    def foot_height(self) -> torch.Tensor:
+        """(num_envs, feet) height of each foot site above the terrain under it."""
+        pos = self.foot_pos
+        return pos[..., 2] - self.terrain.height_at(pos[..., :2])
+
+    @property
+    def undesired_contacts(self) -> torch.Tensor:
+        """(num_envs, bodies) bool: bodies that should never touch anything do."""
+        return self.sensordata[:, self.undesired_idx] > self.robot_cfg.contact_threshold_n
+
+    @property
+    def self_contacts(self) -> torch.Tensor:
+        """(num_envs,) number of contacts between the robot's own bodies (native backend only)."""
+        if not self._senses_self_contact:
+            raise UserError("self-collision sensing needs backend=native (MJX has no subtree contact sensor)")
+        return self.sensordata[:, self.self_contact_idx[0]]
+
+    @property
+    def gait_phase(self) -> torch.Tensor:
+        """(num_envs,) position in the stride clock, in [0, 1)."""
+        t = self.episode_length_buf.double() * self.control_dt_s
+        return torch.remainder(t / self.task_cfg.gait_period_s, 1.0)
 
     # ----- VecEnv -----
     def get_observations(self) -> TensorDict:
@@ -163,7 +257,8 @@ class LeggedEnv(VecEnv):
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         self.action = actions.to(torch.float64)
         self.prev_joint_vel = self.joint_vel.clone()
-        self.ctrl[:, self.act_idx] = self.default_joint_pos + self.action_scale * self.action
+        applied = self.action_delay(self.action)
+        self.ctrl[:, self.act_idx] = self.default_joint_pos + self.action_scale * applied
         self.backend.set_ctrl(self.ctrl.numpy())
         self.backend.step(self.robot_cfg.decimation)
         self.views.refresh()
@@ -175,6 +270,7 @@ class LeggedEnv(VecEnv):
         reward = self._reward(terminated & ~exploded, exploded)
         self.last_action = self.action.clone()
         self.commands.step()
+        self._push(self.pushes.due())
 
         done = terminated | time_outs
         extras: dict = {"time_outs": time_outs.float(), "log": {}}
@@ -216,6 +312,20 @@ class LeggedEnv(VecEnv):
             total += term
         return total
 
+    def _sensor_adr(self, names: list[str], dim: int) -> torch.Tensor:
+        adr = [self.model.sensor(name).adr[0] for name in names]
+        idx = torch.as_tensor([[a + k for k in range(dim)] for a in adr], dtype=torch.long)
+        return idx.reshape(len(names), dim).squeeze(-1) if dim == 1 else idx.reshape(len(names), dim)
+
+    def _push(self, ids: torch.Tensor) -> None:
+        """Kick the base's planar velocity (world frame) of envs `ids`."""
+        if len(ids) == 0:
+            return
+        qvel = self.qvel[ids].clone()
+        qvel[:, self.root_dof : self.root_dof + 2] += self.pushes.kick(len(ids))
+        self.backend.set_qvel(ids.numpy(), qvel.numpy())
+        self.views.refresh()
+
     def _exploded(self) -> torch.Tensor:
         """Envs MuJoCo warned about this step, or whose state is not finite or absurdly fast."""
         bad = torch.from_numpy(self.backend.unstable())
@@ -229,6 +339,8 @@ class LeggedEnv(VecEnv):
             for name, sums in self.episode_sums.items()
         }
         log["Episode_Termination/fall"] = terminated[ids].float().mean().item()
+        if self.terrain.curriculum is not None:
+            log["Curriculum/terrain_level"] = self.terrain.curriculum.mean_level()
         n_exploded = int(exploded.sum())
         self.exploded_total += n_exploded
         log["Env/exploded_resets_total"] = float(self.exploded_total)
@@ -244,8 +356,12 @@ class LeggedEnv(VecEnv):
         n = len(ids)
         robot, task = self.robot_cfg, self.task_cfg
         g = self.generator
-        qpos = torch.from_numpy(self.model.qpos0).repeat(n, 1)
-        qpos[:, self.root_qpos : self.root_qpos + 3] = torch.tensor(
+        self.terrain.update_curriculum(
+            ids, self.base_pos[ids, :2], self.commands.command[ids, :2], self.task_cfg.episode_length_s
+        )
+        qpos = torch.from_numpy(home_qpos(self.model)).repeat(n, 1)
+        origin = self.terrain.spawn_points(ids)
+        qpos[:, self.root_qpos : self.root_qpos + 3] = origin + torch.tensor(
             [0.0, 0.0, robot.init_base_height_m], dtype=torch.float64
         )
         yaw = (torch.rand(n, generator=g, dtype=torch.float64) * 2 - 1) * torch.pi
@@ -260,6 +376,8 @@ class LeggedEnv(VecEnv):
         self.backend.reset_to(ids.numpy(), qpos.numpy(), qvel.numpy())
         self.views.refresh()
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
+        self.action_delay.reset(ids)
+        self.pushes.reset(ids)
         self.action[ids] = 0.0
         self.last_action[ids] = 0.0
         self.prev_joint_vel[ids] = 0.0

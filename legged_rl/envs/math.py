@@ -17,3 +17,9 @@ def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
     """Quaternions (N, 4) of rotations by `yaw` (N,) about the world z axis."""
     zeros = torch.zeros_like(yaw)
     return torch.stack([torch.cos(yaw / 2), zeros, zeros, torch.sin(yaw / 2)], dim=-1)
+
+
+def yaw_angle(quat: torch.Tensor) -> torch.Tensor:
+    """Heading (N,) of unit quaternions (N, 4): the rotation about world z of the body's x axis."""
+    w, x, y, z = quat.unbind(-1)
+    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass, fields
 
-CONTRACT_VERSION = 1
+CONTRACT_VERSION = 2
 KEY_PREFIX = "legged_rl."
 
 
@@ -23,7 +23,9 @@ class Contract:
     task: str
     robot: str
     default_model: str
-    """Training MJCF, relative to the legged_rl repository root."""
+    """Training MJCF, relative to the legged_rl repository root (or `pkg://...`)."""
+    target_model: str
+    """The sim2sim target MJCF of the same robot, or "" when the robot has none."""
     joint_names: list[str]
     """Actuated joints in action (and observation) order."""
     default_joint_pos: list[float]
@@ -34,6 +36,8 @@ class Contract:
     torque_limit: list[float]
     control_dt_s: float
     sim_dt_s: float
+    integrator: str
+    """MuJoCo integrator the policy trained with ("" = the model file's own)."""
     observation: list[dict]
     """Terms in order: {name, size, scale, clip}; value = clip(raw * scale, -clip, clip)."""
     history_length: int
@@ -43,6 +47,10 @@ class Contract:
     init_base_height_m: float
     min_base_height_m: float
     max_tilt_rad: float
+    held_joints: dict
+    """Actuated joints the policy does not command: {names, target_pos, kp, kd, torque_limit}."""
+    gait_period_s: float
+    """Period of the stride clock the `gait_phase` observation term reads."""
 
     @property
     def obs_dim(self) -> int:
@@ -85,6 +93,10 @@ class Contract:
                 )
         if self.decimation < 1 or abs(self.decimation * self.sim_dt_s - self.control_dt_s) > 1e-9:
             raise ContractError("contract control_dt_s is not a whole multiple of sim_dt_s")
+        held = self.held_joints
+        keys = ("names", "target_pos", "kp", "kd", "torque_limit")
+        if set(held) != set(keys) or len({len(held[k]) for k in keys}) != 1:
+            raise ContractError(f"contract 'held_joints' needs equally long lists {keys}")
         for term in self.observation:
             if not {"name", "size", "scale", "clip"} <= set(term):
                 raise ContractError(f"observation term {term} lacks name/size/scale/clip")

@@ -30,6 +30,9 @@ class RobotState:
     default_joint_pos: np.ndarray
     command: np.ndarray
     last_action: np.ndarray
+    time_s: float = 0.0
+    """Time since the episode started (the stride clock counts from it)."""
+    gait_period_s: float = 1.0
 
     @property
     def base_quat(self) -> np.ndarray:
@@ -60,6 +63,11 @@ def last_action(s: RobotState) -> np.ndarray:
     return s.last_action
 
 
+def gait_phase(s: RobotState) -> np.ndarray:
+    angle = 2.0 * np.pi * np.remainder(s.time_s / s.gait_period_s, 1.0)
+    return np.array([np.sin(angle), np.cos(angle)])
+
+
 TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
     "base_ang_vel": base_ang_vel,
     "projected_gravity": projected_gravity,
@@ -67,6 +75,7 @@ TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
     "joint_pos_rel": joint_pos_rel,
     "joint_vel": joint_vel,
     "last_action": last_action,
+    "gait_phase": gait_phase,
 }
 
 

@@ -20,13 +20,14 @@ from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.logging.mcap_log import McapLog
 from legged_rl.sim.model import (
+    HeldJoints,
     ModelError,
-    apply_pd_gains,
-    build_model,
     map_joints,
+    prepare_model,
     resolve_asset,
     root_joint_adr,
 )
+from legged_rl.terrain import TerrainGrid
 
 
 def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
@@ -58,20 +59,31 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
 class Sim2Sim:
     """One robot driven by the policy. `reset`, then `observe` / `act` / `step` each control step."""
 
-    def __init__(self, policy_path: Path, model_path: Path | None = None) -> None:
+    def __init__(
+        self, policy_path: Path, model_path: Path | None = None, terrain: TerrainGrid | None = None
+    ) -> None:
         self.session, self.contract = load_policy(Path(policy_path))
         c = self.contract
         self.model_path = Path(model_path) if model_path else resolve_asset(c.default_model)
-        self.model = build_model(self.model_path)
-        self.model.opt.timestep = c.sim_dt_s
-        self.joints = map_joints(self.model, c.joint_names)
-        apply_pd_gains(self.model, self.joints, np.array(c.kp), np.array(c.kd), np.array(c.torque_limit))
+        self.held = HeldJoints(**c.held_joints)
+        self.model, self.joints = prepare_model(
+            self.model_path,
+            c.joint_names,
+            c.kp,
+            c.kd,
+            c.torque_limit,
+            c.sim_dt_s,
+            held=self.held,
+            integrator=c.integrator,
+        )
+        self.held_map = map_joints(self.model, self.held.names)
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
         self.data = mujoco.MjData(self.model)
         self.default_joint_pos = np.array(c.default_joint_pos)
         self.action_scale = np.array(c.action_scale)
         self.command = np.zeros(3)
         self.last_action = np.zeros(c.num_actions)
+        self.step_count = 0
         self.input_name = self.session.get_inputs()[0].name
         self._check_term_sizes()
 
@@ -85,14 +97,18 @@ class Sim2Sim:
                 )
 
     def reset(self) -> None:
-        """Default pose at the contract's base height, at rest, facing +x."""
+        """Default pose at the contract's base height above the ground at the origin, at rest, facing +x."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[self.root_qpos : self.root_qpos + 3] = [0.0, 0.0, self.contract.init_base_height_m]
+        ground = float(self.terrain.height_at(np.zeros(2))) if self.terrain is not None else 0.0
+        d.qpos[self.root_qpos : self.root_qpos + 3] = [0.0, 0.0, ground + self.contract.init_base_height_m]
         d.qpos[self.root_qpos + 3 : self.root_qpos + 7] = [1.0, 0.0, 0.0, 0.0]
         d.qpos[self.joints.qpos_adr] = self.default_joint_pos
         d.ctrl[self.joints.actuator_ids] = self.default_joint_pos
+        d.qpos[self.held_map.qpos_adr] = self.held.target_pos
+        d.ctrl[self.held_map.actuator_ids] = self.held.target_pos
         self.last_action[:] = 0.0
+        self.step_count = 0
         mujoco.mj_forward(m, d)
 
     def state(self) -> eval_obs.RobotState:
@@ -106,6 +122,8 @@ class Sim2Sim:
             default_joint_pos=self.default_joint_pos,
             command=self.command,
             last_action=self.last_action,
+            time_s=self.step_count * self.contract.control_dt_s,
+            gait_period_s=self.contract.gait_period_s,
         )
 
     def observe(self) -> np.ndarray:
@@ -120,9 +138,20 @@ class Sim2Sim:
         for _ in range(self.contract.decimation):
             mujoco.mj_step(self.model, self.data)
         self.last_action = np.asarray(action, dtype=np.float64).copy()
+        self.step_count += 1
+
+    def base_position(self) -> np.ndarray:
+        return self.data.qpos[self.root_qpos : self.root_qpos + 3].copy()
+
+    def heading(self) -> float:
+        """Yaw of the base's forward axis in the world, rad."""
+        w, x, y, z = self.data.qpos[self.root_qpos + 3 : self.root_qpos + 7]
+        return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
     def fallen(self) -> bool:
         height = self.data.qpos[self.root_qpos + 2]
+        if self.terrain is not None:  # height above the ground under the base
+            height -= float(self.terrain.height_at(self.data.qpos[self.root_qpos : self.root_qpos + 2]))
         up_z = -eval_obs.projected_gravity(self.state())[2]
         tilt = np.arccos(np.clip(up_z, -1.0, 1.0))
         return bool(height < self.contract.min_base_height_m or tilt > self.contract.max_tilt_rad)
@@ -141,10 +170,14 @@ class EvalSettings:
     duration_s: float = 20.0
     video: bool = True
     video_fps: int = 15
+    command_ranges: dict[str, list[float]] | None = None
+    """Command sampling ranges; None uses the ones the policy was trained with (its contract)."""
 
 
-def sample_command(contract: Contract, rng: np.random.Generator) -> np.ndarray:
-    r = contract.command_ranges
+def sample_command(
+    contract: Contract, rng: np.random.Generator, ranges: dict[str, list[float]] | None = None
+) -> np.ndarray:
+    r = ranges or contract.command_ranges
     cmd = np.array(
         [rng.uniform(*r["lin_vel_x"]), rng.uniform(*r["lin_vel_y"]), rng.uniform(*r["ang_vel_yaw"])]
     )
@@ -171,7 +204,7 @@ def evaluate(
             lin_sq, yaw_sq, torque_abs, power, steps, fell = [], [], [], [], 0, False
             for step in range(steps_per_episode):
                 if step % resample_steps == 0:
-                    sim.command[:] = sample_command(c, rng)
+                    sim.command[:] = sample_command(c, rng, settings.command_ranges)
                 action = sim.act(sim.observe())
                 sim.step(action)
                 steps += 1
@@ -202,10 +235,15 @@ def evaluate(
     os.replace(_tmp(mcap_path), mcap_path)
     video_path = video.finish() if video is not None else None
     report = _summarise(episodes, policy_path, sim.model_path, settings, mcap_path, video_path, video)
-    tmp = _tmp(out_dir / "report.json")
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    os.replace(tmp, out_dir / "report.json")
+    write_report(report, out_dir)
     return report
+
+
+def write_report(report: dict, out_dir: Path, name: str = "report.json") -> None:
+    """A JSON report, written atomically."""
+    tmp = _tmp(out_dir / name)
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, out_dir / name)
 
 
 def _summarise(episodes, policy_path, model_path, settings, mcap_path, video_path, video) -> dict:
@@ -218,6 +256,7 @@ def _summarise(episodes, policy_path, model_path, settings, mcap_path, video_pat
         "seed": settings.seed,
         "episodes": settings.episodes,
         "duration_s": settings.duration_s,
+        "command_ranges": settings.command_ranges,
         "survival_time_s": mean("survival_time_s"),
         "falls": int(sum(e["fell"] for e in episodes)),
         "lin_vel_rmse_mps": mean("lin_vel_rmse_mps"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import warnings
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         task=task.name,
         robot=robot.name,
         default_model=robot.mjcf,
+        target_model=robot.sim2sim_mjcf,
         joint_names=list(robot.joint_names),
         default_joint_pos=list(robot.default_joint_pos),
         action_scale=[robot.action_scale] * n,
@@ -53,6 +55,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         torque_limit=list(robot.torque_limit),
         control_dt_s=robot.sim_dt_s * robot.decimation,
         sim_dt_s=robot.sim_dt_s,
+        integrator=robot.integrator,
         observation=observation,
         history_length=1,
         command_ranges={
@@ -65,6 +68,8 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         init_base_height_m=robot.init_base_height_m,
         min_base_height_m=robot.min_base_height_m,
         max_tilt_rad=robot.max_tilt_rad,
+        held_joints=asdict(env.held),
+        gait_period_s=task.gait_period_s,
     )
 
 

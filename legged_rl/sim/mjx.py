@@ -91,20 +91,29 @@ class MjxBackend:
         self.reset_to(ids, qpos, np.zeros((len(ids), self.model.nv)))
 
     def reset_to(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
-        """Fresh data (warm start, activations, time zeroed) with the given qpos/qvel for `ids`."""
+        """Fresh data (warm start, activations, time zeroed) with the given qpos/qvel for `ids`,
+        forwarded so their derived quantities (sensors) describe the new state."""
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[ids] = True
         full_qpos = np.asarray(self.data.qpos).copy()
         full_qvel = np.asarray(self.data.qvel).copy()
         full_qpos[ids], full_qvel[ids] = qpos, qvel
-        key = ("reset",)
-        args = (self.data, self._shard(jnp.asarray(mask)), self._shard(jnp.asarray(full_qpos)))
+        key = ("reset", tuple(sorted(self._expanded)))
+        model = self._batched_model()
+        args = (model, self.data, self._shard(jnp.asarray(mask)), self._shard(jnp.asarray(full_qpos)))
         args = (*args, self._shard(jnp.asarray(full_qvel)))
         if key not in self._compiled:
-            fn = jax.jit(jax.vmap(partial(_reset_rows, self._template)))
+            in_axes = (self._model_axes(), 0, 0, 0, 0)
+            fn = jax.jit(jax.vmap(partial(_reset_rows, self._template), in_axes=in_axes))
             self._compiled[key] = self._compile(fn, *args)
         self.data = self._compiled[key](*args)
         self._ctrl = self.data.ctrl
+
+    def set_qvel(self, ids: np.ndarray, qvel: np.ndarray) -> None:
+        """Overwrite the velocities of envs `ids` (e.g. a push), keeping the rest of their state."""
+        full = np.asarray(self.data.qvel).copy()
+        full[ids] = qvel
+        self.data = self.data.replace(qvel=self._shard(jnp.asarray(full, dtype=self.data.qvel.dtype)))
 
     def unstable(self) -> np.ndarray:
         """MJX raises no warnings; the env's finiteness check catches exploded envs."""
@@ -116,6 +125,9 @@ class MjxBackend:
             value = np.asarray(getattr(self.mx, field))
             self._expanded[field] = np.broadcast_to(value, (self.num_envs, *value.shape)).copy()
         return self._expanded[field]
+
+    def recompute_constants(self) -> None:
+        """Nothing to do: MJX reads the expanded fields themselves (it keeps no gated constants)."""
 
     # ----- internals -----
     def _shard(self, x: jax.Array) -> jax.Array:
@@ -144,7 +156,7 @@ def _substeps(m: mjx.Model, d: mjx.Data, ctrl: jax.Array, nstep: int) -> mjx.Dat
 
 
 def _reset_rows(
-    template: mjx.Data, d: mjx.Data, mask: jax.Array, qpos: jax.Array, qvel: jax.Array
+    template: mjx.Data, m: mjx.Model, d: mjx.Data, mask: jax.Array, qpos: jax.Array, qvel: jax.Array
 ) -> mjx.Data:
-    fresh = template.replace(qpos=qpos, qvel=qvel)
+    fresh = mjx.forward(m, template.replace(qpos=qpos, qvel=qvel))
     return jax.tree_util.tree_map(lambda new, old: jnp.where(mask, new, old), fresh, d)

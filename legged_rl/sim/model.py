@@ -7,7 +7,7 @@ what makes "same state + same action = same next state" hold between the two.
 from __future__ import annotations
 
 import importlib.resources
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,20 +39,29 @@ def resolve_asset(path: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class SensorRequest:
-    """A sensor a task asks the builder to add: MuJoCo sensor type name, its site, and its name."""
+    """A sensor a task asks the builder to add: MuJoCo sensor type name, the object it reads, its name.
 
-    kind: str  # e.g. "velocimeter", "gyro", "touch", "framequat"
-    site: str
+    `obj` names a site for the frame/IMU/touch kinds and a body for "body_touch", a touch sensor on
+    a box site the builder fits around that body's collision geoms: it reads the normal force of
+    the body's contacts, whatever their shape. "self_contact" counts contacts of the body's subtree
+    with itself (native backend only); an empty `obj` means the floating base's body.
+    """
+
+    kind: str  # e.g. "velocimeter", "gyro", "touch", "framepos", "framelinvel", "body_touch"
+    obj: str
     name: str
 
 
-_SENSOR_TYPES = {
+_SITE_SENSORS = {
     "velocimeter": mujoco.mjtSensor.mjSENS_VELOCIMETER,
     "gyro": mujoco.mjtSensor.mjSENS_GYRO,
     "accelerometer": mujoco.mjtSensor.mjSENS_ACCELEROMETER,
     "touch": mujoco.mjtSensor.mjSENS_TOUCH,
     "framequat": mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+    "framepos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
+    "framelinvel": mujoco.mjtSensor.mjSENS_FRAMELINVEL,
 }
+_CONTACT_FOUND = 1  # contact sensor intprm[0]: bit field of the data to report; bit 0 = "found"
 
 
 def load_spec(mjcf_path: str | Path) -> mujoco.MjSpec:
@@ -66,18 +75,101 @@ def load_spec(mjcf_path: str | Path) -> mujoco.MjSpec:
         raise ModelError(f"MJCF {path} does not load: {detail}") from err
 
 
-def build_model(mjcf_path: str | Path, sensors: Sequence[SensorRequest] = ()) -> mujoco.MjModel:
-    """Compile an MJCF, adding the sensors a task needs (so robot files stay task-agnostic)."""
-    spec = load_spec(mjcf_path)
-    site_names = {s.name for s in spec.sites}
-    for req in sensors:
-        if req.site not in site_names:
-            raise ModelError(f"{mjcf_path}: the task needs site '{req.site}', which the model lacks")
-        if req.kind not in _SENSOR_TYPES:
-            raise ModelError(f"unknown sensor kind '{req.kind}' (known: {sorted(_SENSOR_TYPES)})")
-        spec.add_sensor(
-            name=req.name, type=_SENSOR_TYPES[req.kind], objtype=mujoco.mjtObj.mjOBJ_SITE, objname=req.site
+def _floating_base_body(spec: mujoco.MjSpec, where: str) -> str:
+    for joint in spec.joints:
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            return joint.parent.name
+    raise ModelError(f"{where}: the model has no free joint for the floating base")
+
+
+def add_body_touch_sites(spec: mujoco.MjSpec, bodies: Sequence[str], where: str) -> None:
+    """Add to each body a box site `<body>_touch_site` enclosing its collision geoms (+1 cm).
+
+    A touch sensor on it then reads the normal force of every contact the body has, on both
+    backends (MJX's contact sensor cannot match bodies; its touch sensor works).
+    """
+    known = {b.name for b in spec.bodies}
+    missing = [b for b in bodies if b not in known]
+    if missing:
+        raise ModelError(f"{where}: the task needs bodies {missing}, which the model lacks")
+    model = spec.compile()
+    for name in bodies:
+        body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        lo, hi = _collision_box(model, body_id)
+        if lo is None:
+            raise ModelError(f"{where}: body '{name}' has no collision geom to sense contacts on")
+        center, half = (lo + hi) / 2, (hi - lo) / 2 + 0.01
+        spec.body(name).add_site(
+            name=f"{name}_touch_site", type=mujoco.mjtGeom.mjGEOM_BOX, pos=center, size=half, group=5
         )
+
+
+def _collision_box(model: mujoco.MjModel, body_id: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Body-frame bounding box of the body's colliding geoms (from each geom's own bounding box)."""
+    corners = []
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    for g in np.flatnonzero(model.geom_bodyid == body_id):
+        collides = model.geom_contype[g] or model.geom_conaffinity[g] or _in_pair(model, g)
+        if not collides:
+            continue
+        center, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+        local = center + signs * half  # (8, 3) corners in the geom frame
+        corners.append(model.geom_pos[g] + local @ rot.reshape(3, 3).T)
+    if not corners:
+        return None, None
+    points = np.concatenate(corners)
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _in_pair(model: mujoco.MjModel, geom: int) -> bool:
+    return bool(np.any(model.pair_geom1 == geom) or np.any(model.pair_geom2 == geom))
+
+
+def add_sensor(spec: mujoco.MjSpec, req: SensorRequest, where: str) -> None:
+    if req.kind == "self_contact":  # native only: MJX has no subtree-matching contact sensor
+        body = req.obj or _floating_base_body(spec, where)
+        subtree = mujoco.mjtObj.mjOBJ_XBODY
+        sensor = spec.add_sensor(
+            name=req.name,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=subtree,
+            objname=body,
+            reftype=subtree,
+            refname=body,
+        )
+        sensor.intprm[0], sensor.intprm[1], sensor.intprm[2] = _CONTACT_FOUND, 0, 1  # no reduction, 1 slot
+        return
+    if req.kind not in _SITE_SENSORS:
+        known = sorted([*_SITE_SENSORS, "body_touch", "self_contact"])
+        raise ModelError(f"unknown sensor kind '{req.kind}' (known: {known})")
+    if req.obj not in {s.name for s in spec.sites}:
+        raise ModelError(f"{where}: the task needs site '{req.obj}', which the model lacks")
+    spec.add_sensor(
+        name=req.name, type=_SITE_SENSORS[req.kind], objtype=mujoco.mjtObj.mjOBJ_SITE, objname=req.obj
+    )
+
+
+def build_model(
+    mjcf_path: str | Path,
+    sensors: Sequence[SensorRequest] = (),
+    edit: Callable[[mujoco.MjSpec], None] | None = None,
+) -> mujoco.MjModel:
+    """Compile an MJCF, adding the sensors a task needs (so robot files stay task-agnostic).
+
+    `edit` may change the spec before compiling (e.g. replace the floor with a terrain).
+    """
+    spec = load_spec(mjcf_path)
+    if edit is not None:
+        edit(spec)
+    body_touch = [req for req in sensors if req.kind == "body_touch"]
+    if body_touch:
+        add_body_touch_sites(spec, [req.obj for req in body_touch], str(mjcf_path))
+    for req in sensors:
+        if req.kind == "body_touch":
+            req = SensorRequest("touch", f"{req.obj}_touch_site", req.name)
+        add_sensor(spec, req, str(mjcf_path))
     try:
         return spec.compile()
     except Exception as err:
@@ -113,7 +205,8 @@ def map_joints(model: mujoco.MjModel, joint_names: Sequence[str]) -> JointMap:
         qpos_adr.append(model.jnt_qposadr[jid])
         dof_adr.append(model.jnt_dofadr[jid])
         act_ids.append(joint_to_actuator[jid])
-    return JointMap(np.array(qpos_adr), np.array(dof_adr), np.array(act_ids))
+    int_ids = {"dtype": np.int64}  # an empty list must still index as integers
+    return JointMap(np.array(qpos_adr, **int_ids), np.array(dof_adr, **int_ids), np.array(act_ids, **int_ids))
 
 
 def root_joint_adr(model: mujoco.MjModel) -> tuple[int, int]:
@@ -150,3 +243,77 @@ def apply_pd_gains(
     model.actuator_forcelimited[ids] = 1
     model.actuator_forcerange[ids, 0] = -torque_limit
     model.actuator_forcerange[ids, 1] = torque_limit
+
+
+@dataclass(frozen=True)
+class HeldJoints:
+    """Actuated joints the policy does not command: held at a fixed target by their own PD servo.
+
+    Recorded in the policy contract, so a sim2sim target holds them the way training did.
+    """
+
+    names: list[str]
+    target_pos: list[float]
+    kp: list[float]
+    kd: list[float]
+    torque_limit: list[float]
+
+
+def integrator_id(name: str) -> int:
+    """MuJoCo's integrator enum from its MJCF name ("euler", "rk4", "implicit", "implicitfast")."""
+    table = {k.removeprefix("mjINT_").lower(): int(v) for k, v in mujoco.mjtIntegrator.__members__.items()}
+    if name.lower() not in table:
+        raise ModelError(f"unknown integrator '{name}' (known: {sorted(table)})")
+    return table[name.lower()]
+
+
+def home_qpos(model: mujoco.MjModel) -> np.ndarray:
+    """The model's first keyframe pose if it has one (robot files put "home" first), else qpos0."""
+    return model.key_qpos[0].copy() if model.nkey > 0 else model.qpos0.copy()
+
+
+def held_joints(model: mujoco.MjModel, policy_joints: Sequence[str]) -> HeldJoints:
+    """Joint actuators outside `policy_joints`, with their home target and the model's own gains."""
+    home = home_qpos(model)
+    names, target, kp, kd, limit = [], [], [], [], []
+    for i in range(model.nu):
+        if model.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        jid = int(model.actuator_trnid[i, 0])
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, jid)
+        if name in policy_joints:
+            continue
+        names.append(name)
+        target.append(float(home[model.jnt_qposadr[jid]]))
+        kp.append(float(model.actuator_gainprm[i, 0]))
+        kd.append(float(-model.actuator_biasprm[i, 2]))
+        limited = model.actuator_forcelimited[i] and model.actuator_forcerange[i, 1] > 0
+        limit.append(float(model.actuator_forcerange[i, 1]) if limited else 1e6)
+    return HeldJoints(names, target, kp, kd, limit)
+
+
+def prepare_model(
+    mjcf_path: str | Path,
+    joint_names: Sequence[str],
+    kp: np.ndarray,
+    kd: np.ndarray,
+    torque_limit: np.ndarray,
+    sim_dt_s: float,
+    sensors: Sequence[SensorRequest] = (),
+    edit: Callable[[mujoco.MjSpec], None] | None = None,
+    held: HeldJoints | None = None,
+    integrator: str = "",
+) -> tuple[mujoco.MjModel, JointMap]:
+    """Build a model and impose the policy's actuator law: the one sequence training, the brax
+    adapter and the sim2sim evaluator all use. `held` (from a contract) re-imposes held joints' PD;
+    a non-empty `integrator` replaces the file's."""
+    model = build_model(mjcf_path, sensors, edit)
+    model.opt.timestep = sim_dt_s
+    if integrator:
+        model.opt.integrator = integrator_id(integrator)
+    joints = map_joints(model, joint_names)
+    apply_pd_gains(model, joints, np.asarray(kp), np.asarray(kd), np.asarray(torque_limit))
+    if held is not None and held.names:
+        held_map = map_joints(model, held.names)
+        apply_pd_gains(model, held_map, np.array(held.kp), np.array(held.kd), np.array(held.torque_limit))
+    return model, joints

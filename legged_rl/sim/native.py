@@ -39,6 +39,7 @@ class NativeBackend:
         self.state = self.batch.bind("state")
         self._warnings = self.batch.bind("warning")
         self._warning_counts = self._warnings[:, UNSTABLE_WARNINGS, 0].copy()
+        self._expanded = False
 
     def set_ctrl(self, ctrl: np.ndarray) -> None:
         self.ctrl[:] = ctrl
@@ -51,9 +52,15 @@ class NativeBackend:
         self.batch.reset(np.ascontiguousarray(ids, dtype=np.int64), keyframe=keyframe)
 
     def reset_to(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
-        """Reset envs `ids` and start them from the given (len(ids), nq) / (len(ids), nv) state."""
+        """Reset envs `ids` and start them from the given (len(ids), nq) / (len(ids), nv) state,
+        forwarded so their derived quantities (sensors) describe the new state."""
         self.reset(ids)
         self.qpos[ids] = qpos
+        self.qvel[ids] = qvel
+        self.batch.forward(np.ascontiguousarray(np.sort(ids), dtype=np.int64))
+
+    def set_qvel(self, ids: np.ndarray, qvel: np.ndarray) -> None:
+        """Overwrite the velocities of envs `ids` (e.g. a push), keeping the rest of their state."""
         self.qvel[ids] = qvel
 
     def unstable(self) -> np.ndarray:
@@ -64,5 +71,13 @@ class NativeBackend:
         return flagged
 
     def expand(self, field: str) -> np.ndarray:
-        """Per-env values of an MjModel field, for domain randomisation without model copies."""
+        """Per-env values of an MjModel field, for domain randomisation without model copies.
+        Call `recompute_constants()` after writing them."""
+        self._expanded = True
         return self.batch.expand(field)
+
+    def recompute_constants(self) -> None:
+        """mj_setConst per env: derived constants (e.g. whether a body's inertial frame coincides
+        with its frame, which gates `body_ipos`) follow the expanded fields only after this."""
+        if self._expanded:
+            self.batch.set_const()

@@ -1,7 +1,7 @@
 """Joystick velocity tracking: follow (vx, vy, yaw rate) commands on flat ground.
 
 Everything generic (PD, resets, commands, observations, falls) is the env core's; this file picks
-the reward terms. Terrain, randomisation and pushes come with the locomotion issue.
+the reward terms. Terrain, randomisation and pushes are env-core features chosen in config.
 """
 
 from __future__ import annotations
@@ -23,6 +23,16 @@ class VelocityTask(LeggedEnv):
             "joint_acc",
             "action_rate",
             "feet_air_time",
+            "base_height",
+            "feet_slip",
+            "feet_clearance",
+            "undesired_contacts",
+            "self_collision",
+            "joint_limits",
+            "gait_contact",
+            "stand_still",
+            "alive",
+            "joint_deviation",
             "termination",
         )
     }

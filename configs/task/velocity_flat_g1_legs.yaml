@@ -1,0 +1,66 @@
+defaults:
+  - override /robot@_global_.robot: g1_legs
+
+# Joystick walking for the G1 with the policy on the 12 leg joints (waist and arms held). A humanoid
+# recipe after unitree_rl_gym's public G1 config: a 0.8 s stride clock in the observation, a
+# contact-schedule reward, swing-foot height, base height, hip roll/yaw posture, and a small alive
+# bonus; randomised friction, payload and motor strength so it survives Menagerie's full G1.
+name: velocity_flat_g1_legs
+description: Unitree G1, policy on the 12 leg joints, walks to vx, vy and yaw-rate commands on flat ground
+entry_point: tasks.locomotion.velocity:VelocityTask
+episode_length_s: 20.0
+commands:
+  lin_vel_x: [-0.5, 1.0]
+  lin_vel_y: [-0.3, 0.3]
+  ang_vel_yaw: [-1.0, 1.0]
+  resample_s: 5.0
+  standing_fraction: 0.1
+policy_obs:
+  - {name: base_ang_vel, scale: 0.25, noise: 0.2}
+  - {name: projected_gravity, scale: 1.0, noise: 0.05}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+  - {name: joint_vel, scale: 0.05, noise: 1.5}
+  - {name: last_action, scale: 1.0}
+  - {name: gait_phase, scale: 1.0}
+critic_obs:
+  - {name: base_lin_vel, scale: 2.0}
+  - {name: base_ang_vel, scale: 0.25}
+  - {name: projected_gravity, scale: 1.0}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0}
+  - {name: joint_vel, scale: 0.05}
+  - {name: last_action, scale: 1.0}
+  - {name: gait_phase, scale: 1.0}
+  - {name: foot_contact, scale: 1.0}
+  - {name: base_height, scale: 1.0}
+  - {name: friction_scale, scale: 1.0}
+  - {name: added_mass, scale: 1.0}
+rewards:
+  track_lin_vel_xy: 1.0
+  track_ang_vel_z: 0.5
+  lin_vel_z: -2.0
+  ang_vel_xy: -0.05
+  flat_orientation: -1.0
+  base_height: -10.0
+  joint_acc: -2.5e-7
+  action_rate: -0.01
+  joint_limits: -5.0
+  alive: 0.15
+  joint_deviation: -1.0
+  feet_slip: -0.2
+  feet_clearance: -20.0
+  gait_contact: 0.18
+  termination: -10.0
+tracking_sigma: 0.25
+base_height_target_m: 0.75
+foot_clearance_target_m: 0.08
+gait_period_s: 0.8
+deviation_joints: [left_hip_roll_joint, left_hip_yaw_joint, right_hip_roll_joint, right_hip_yaw_joint]
+randomization:
+  friction: [0.3, 1.2]
+  added_base_mass_kg: [-1.0, 3.0]
+  kp_scale: [0.9, 1.1]
+  action_latency_steps: [0, 1]
+  push_interval_s: 10.0
+  push_vel_xy_mps: 0.5

@@ -1,0 +1,64 @@
+defaults:
+  - override /robot@_global_.robot: quadruped
+
+# Joystick velocity tracking on flat ground for the Go1-class quadruped, with randomised friction,
+# payload, motor strength, joint damping/armature, action latency and pushes, so the policy walks
+# on the hardware-like variant (assets/robots/quadruped/quadruped_hw.xml) it never trained on.
+# Reward weights follow legged_gym's defaults (multiplied by the control dt, like legged_gym).
+name: velocity_flat_quadruped
+description: Go1-class quadruped (12 joints) tracks vx, vy and yaw-rate commands on flat ground, randomised
+entry_point: tasks.locomotion.velocity:VelocityTask
+episode_length_s: 20.0
+commands:
+  lin_vel_x: [-1.0, 1.0]
+  lin_vel_y: [-0.5, 0.5]
+  ang_vel_yaw: [-1.0, 1.0]
+  resample_s: 5.0
+  standing_fraction: 0.1
+policy_obs:
+  - {name: base_ang_vel, scale: 0.25, noise: 0.2}
+  - {name: projected_gravity, scale: 1.0, noise: 0.05}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+  - {name: joint_vel, scale: 0.05, noise: 1.5}
+  - {name: last_action, scale: 1.0}
+critic_obs:
+  - {name: base_lin_vel, scale: 2.0}
+  - {name: base_ang_vel, scale: 0.25}
+  - {name: projected_gravity, scale: 1.0}
+  - {name: velocity_command, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0}
+  - {name: joint_vel, scale: 0.05}
+  - {name: last_action, scale: 1.0}
+  - {name: foot_contact, scale: 1.0}
+  - {name: base_height, scale: 1.0}
+  - {name: friction_scale, scale: 1.0}
+  - {name: added_mass, scale: 1.0}
+  - {name: motor_strength, scale: 1.0}
+rewards:
+  track_lin_vel_xy: 1.5
+  track_ang_vel_z: 0.75
+  lin_vel_z: -2.0
+  ang_vel_xy: -0.05
+  flat_orientation: -1.0
+  torques: -2.0e-4
+  joint_acc: -2.5e-7
+  action_rate: -0.01
+  feet_air_time: 1.0
+  feet_slip: -0.05
+  undesired_contacts: -1.0
+  joint_limits: -10.0
+  termination: -10.0
+tracking_sigma: 0.25
+feet_air_time_target_s: 0.25
+randomization:
+  friction: [0.5, 1.25]
+  added_base_mass_kg: [-1.0, 2.0]
+  base_com_offset_m: 0.02
+  kp_scale: [0.9, 1.1]
+  kd_scale: [0.9, 1.1]
+  joint_damping_scale: [0.5, 3.0]
+  armature_scale: [0.8, 1.6]
+  action_latency_steps: [0, 1]
+  push_interval_s: 8.0
+  push_vel_xy_mps: 0.5

@@ -1,0 +1,99 @@
+"""The rough-terrain sim2sim check: walk a seeded track of rising difficulty, report how far it got.
+
+For each terrain type a track of tiles along +x, difficulty rising from 0 to 1, replaces the target
+model's floor; the policy walks forward at a fixed speed while a heading controller holds it on +x
+(as a joystick user would). Reported: the highest difficulty among the tiles fully crossed, and what
+that difficulty means physically (step height, slope, bump amplitude).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from legged_rl.eval.sim2sim import Sim2Sim, write_report
+from legged_rl.terrain import TerrainConfig, TerrainGrid
+
+
+def _default_types() -> list[str]:
+    return ["rough", "slope_up", "stairs_up", "stairs_down", "blocks"]
+
+
+@dataclass
+class TrackSettings:
+    types: list[str] = field(default_factory=_default_types)
+    num_tiles: int = 6
+    """Tiles per track; difficulty rises linearly from 0 (first) to 1 (last)."""
+    tile_size_m: float = 4.0
+    speed_mps: float = 0.5
+    heading_gain: float = 1.0
+    """Yaw-rate command per radian of heading error (clipped to +-1 rad/s)."""
+    seed: int = 0
+
+
+def physical_difficulty(cfg: TerrainConfig, kind: str, difficulty: float) -> dict[str, float]:
+    """What a difficulty value means for one terrain type, in physical units."""
+
+    def lerp(lo: float, hi: float) -> float:
+        return lo + difficulty * (hi - lo)
+
+    if kind == "rough":
+        return {"bump_amplitude_m": lerp(cfg.rough_min_amplitude_m, cfg.rough_max_amplitude_m)}
+    if kind.startswith("slope"):
+        return {"slope_deg": float(np.degrees(lerp(cfg.slope_min_rad, cfg.slope_max_rad)))}
+    if kind.startswith("stairs"):
+        return {"step_height_m": lerp(cfg.stair_min_height_m, cfg.stair_max_height_m)}
+    if kind == "blocks":
+        return {"block_height_m": lerp(cfg.block_min_height_m, cfg.block_max_height_m)}
+    return {}
+
+
+def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSettings) -> dict:
+    """One walk along a track of `kind` tiles; the furthest difficulty passed and why it stopped."""
+    cfg = TerrainConfig(
+        kind="grid", tile_size_m=settings.tile_size_m, platform_size_m=1.0, seed=settings.seed
+    )
+    grid = TerrainGrid.track(cfg, kind, num_tiles=settings.num_tiles)
+    sim = Sim2Sim(policy, model, terrain=grid)
+    sim.reset()
+    end_x = float(grid.tile_bounds_x[-1])
+    max_steps = int(round(2.0 * (end_x / settings.speed_mps) / sim.contract.control_dt_s))
+    outcome = "timeout"
+    for _ in range(max_steps):
+        yaw = sim.heading()
+        sim.command[:] = [settings.speed_mps, 0.0, np.clip(-settings.heading_gain * yaw, -1.0, 1.0)]
+        sim.step(sim.act(sim.observe()))
+        if sim.fallen():
+            outcome = "fell"
+            break
+        if sim.base_position()[0] > end_x:
+            outcome = "finished"
+            break
+    x = float(sim.base_position()[0])
+    passed = float(grid.difficulty_passed(x))
+    return {
+        "terrain": kind,
+        "outcome": outcome,
+        "distance_m": x,
+        "difficulty_passed": None if np.isnan(passed) else passed,
+        "passed_means": {} if np.isnan(passed) else physical_difficulty(cfg, kind, passed),
+    }
+
+
+def evaluate_track(
+    policy: Path, out_dir: Path, model: Path | None = None, settings: TrackSettings | None = None
+) -> dict:
+    """Walk every track type; write track_report.json next to the other reports."""
+    settings = settings or TrackSettings()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    walks = [walk_track(policy, model, kind, settings) for kind in settings.types]
+    report = {
+        "policy": str(policy),
+        "model": str(model) if model else None,
+        "settings": settings.__dict__,
+        "tracks": walks,
+    }
+    write_report(report, out_dir, name="track_report.json")
+    return report

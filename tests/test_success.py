@@ -1,0 +1,99 @@
+"""Sim2sim success: the verdict logic, a policy known to fail, and a shipped policy that succeeds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+from conftest import small_config
+from onnx import TensorProto, helper
+
+from legged_rl.config import REPO_ROOT
+from legged_rl.eval.success import SuccessCriteria, criteria_for, judge, pooled_rmse, sim2sim_success
+from legged_rl.export.onnx_export import build_contract
+from legged_rl.sim.model import resolve_asset
+from legged_rl.train import make_env
+
+POLICIES = REPO_ROOT / "assets" / "policies"
+
+
+def zero_policy(task: str, path: Path) -> Path:
+    """An ONNX policy with the task's real contract whose action is always zero."""
+    cfg = small_config(f"task={task}")
+    contract = build_contract(cfg, make_env(cfg, num_envs=1))
+    weight = helper.make_tensor("w", TensorProto.FLOAT, [contract.obs_dim, contract.num_actions], [0.0] * (
+        contract.obs_dim * contract.num_actions
+    ))
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["obs", "w"], ["actions"])],
+        "zero",
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", contract.obs_dim])],
+        [helper.make_tensor_value_info("actions", TensorProto.FLOAT, ["batch", contract.num_actions])],
+        [weight],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    helper.set_model_props(model, contract.to_metadata())
+    onnx.save(model, str(path))
+    return path
+
+
+def _episode(fell: bool, lin: float, yaw: float, t: float = 20.0) -> dict:
+    return {"fell": fell, "lin_vel_rmse_mps": lin, "yaw_rate_rmse_radps": yaw, "survival_time_s": t}
+
+
+def test_verdict_needs_no_fall_and_both_rmse_under_their_limits() -> None:
+    criteria = SuccessCriteria()
+    good = [_episode(False, 0.1, 0.2)] * 10
+    assert judge({"per_episode": good, "falls": 0, "episodes": 10}, criteria)["success"]
+    slow = good[:9] + [_episode(False, 0.5, 0.2)]  # pooled lin RMSE sqrt((9*0.01+0.25)/10) = 0.184
+    verdict = judge({"per_episode": slow, "falls": 0, "episodes": 10}, criteria)
+    assert verdict["success"] and verdict["lin_vel_rmse_mps"] == pytest.approx(np.sqrt(0.034))
+    sloppy = good[:8] + [_episode(False, 0.5, 0.2)] * 2  # sqrt((8*0.01+0.5)/10) = 0.241
+    assert not judge({"per_episode": sloppy, "falls": 0, "episodes": 10}, criteria)["success"]
+    fell = good[:9] + [_episode(True, 0.1, 0.1, t=3.0)]
+    verdict = judge({"per_episode": fell, "falls": 1, "episodes": 10}, criteria)
+    assert not verdict["success"] and verdict["checks"] == {
+        "no_fall": False,
+        "lin_vel_rmse": True,
+        "yaw_rate_rmse": True,
+    }
+
+
+def test_pooled_rmse_weights_episodes_by_their_length() -> None:
+    episodes = [_episode(False, 1.0, 0.0, t=30.0), _episode(True, 0.0, 0.0, t=10.0)]
+    assert pooled_rmse(episodes, "lin_vel_rmse_mps") == pytest.approx(np.sqrt(0.75))
+
+
+def test_command_ranges_cover_the_issue_minimum() -> None:
+    humanoid, quadruped = criteria_for("g1_legs"), criteria_for("quadruped")
+    assert humanoid.command_ranges["lin_vel_x"] == [-0.5, 1.0]
+    assert quadruped.command_ranges["lin_vel_x"] == [-1.0, 1.0]
+    for c in (humanoid, quadruped):
+        assert c.command_ranges["lin_vel_y"] == [-0.3, 0.3] and c.command_ranges["ang_vel_yaw"] == [-1.0, 1.0]
+        assert c.episodes == 10 and c.duration_s == 20.0
+
+
+def test_zero_policy_falls_on_the_menagerie_g1(tmp_path: Path) -> None:
+    policy = zero_policy("velocity_flat_g1_legs", tmp_path / "zero.onnx")
+    target = resolve_asset(small_config("task=velocity_flat_g1_legs").robot.sim2sim_mjcf)
+    report = sim2sim_success(policy, tmp_path / "eval", target)
+    assert report["falls"] > 0
+    assert not report["verdict"]["success"] and not report["verdict"]["checks"]["no_fall"]
+    assert (tmp_path / "eval" / "report.json").is_file()
+
+
+SHIPPED = sorted(POLICIES.glob("*/policy.onnx"))
+
+
+@pytest.mark.skipif(not SHIPPED, reason="no pretrained policy shipped yet")
+@pytest.mark.parametrize("policy", SHIPPED, ids=[p.parent.name for p in SHIPPED])
+def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> None:
+    from legged_rl.eval.sim2sim import load_policy
+
+    contract = load_policy(policy)[1]
+    if not contract.target_model:
+        pytest.skip("the robot has no sim2sim target model")
+    report = sim2sim_success(policy, tmp_path, resolve_asset(contract.target_model))
+    assert report["verdict"]["success"], report["verdict"]
