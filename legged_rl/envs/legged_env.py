@@ -91,6 +91,9 @@ class LeggedEnv(VecEnv):
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
         self.qpos_idx = torch.as_tensor(self.joints.qpos_adr)
         self.dof_idx = torch.as_tensor(self.joints.dof_adr)
+        # Joints usually sit in one run of qpos/qvel: a slice is a view, fancy indexing a gather
+        # (several ms per call over the backend's strided rows at 1024 envs).
+        self._qpos_sel, self._dof_sel = _as_slice(self.qpos_idx), _as_slice(self.dof_idx)
         self.act_idx = torch.as_tensor(self.joints.actuator_ids)
         self.default_joint_pos = torch.tensor(robot.default_joint_pos, dtype=torch.float64)
         self.action_scale = robot.action_scale
@@ -191,11 +194,11 @@ class LeggedEnv(VecEnv):
 
     @property
     def joint_pos(self) -> torch.Tensor:
-        return self.qpos[:, self.qpos_idx]
+        return self.qpos[:, self._qpos_sel]
 
     @property
     def joint_vel(self) -> torch.Tensor:
-        return self.qvel[:, self.dof_idx]
+        return self.qvel[:, self._dof_sel]
 
     @property
     def joint_torque(self) -> torch.Tensor:
@@ -384,3 +387,10 @@ class LeggedEnv(VecEnv):
         self.feet_air_time[ids] = 0.0
         self.episode_length_buf[ids] = 0
         self.commands.resample(ids)
+
+
+def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:
+    """`idx` as a slice when it is one increasing run, else itself."""
+    if len(idx) > 0 and torch.equal(idx, torch.arange(int(idx[0]), int(idx[0]) + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx

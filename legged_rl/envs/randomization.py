@@ -70,8 +70,11 @@ class ActionDelay:
     def __init__(self, cfg: RandomizationConfig, num_envs: int, num_actions: int, generator: torch.Generator):
         self.low, self.high = cfg.action_latency_steps
         self.generator = generator
+        # A ring of the last high + 1 actions; `head` is where this step's action goes.
         self.buffer = torch.zeros(self.high + 1, num_envs, num_actions, dtype=torch.float64)
+        self.head = 0
         self.delay = torch.zeros(num_envs, dtype=torch.long)
+        self.envs = torch.arange(num_envs)
 
     def reset(self, ids: torch.Tensor) -> None:
         self.buffer[:, ids] = 0.0
@@ -79,9 +82,11 @@ class ActionDelay:
 
     def __call__(self, action: torch.Tensor) -> torch.Tensor:
         """Push this step's action; return what each env's motors act on now."""
-        self.buffer = torch.roll(self.buffer, 1, dims=0)
-        self.buffer[0] = action
-        return self.buffer[self.delay, torch.arange(action.shape[0])]
+        if self.high == 0:
+            return action
+        self.head = (self.head + 1) % len(self.buffer)
+        self.buffer[self.head] = action
+        return self.buffer[(self.head - self.delay) % len(self.buffer), self.envs]
 
 
 class Pushes:

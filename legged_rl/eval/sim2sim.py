@@ -73,9 +73,11 @@ class Sim2Sim:
             c.kd,
             c.torque_limit,
             c.sim_dt_s,
+            edit=terrain.add_to_spec if terrain is not None else None,
             held=self.held,
             integrator=c.integrator,
         )
+        self.terrain = terrain
         self.held_map = map_joints(self.model, self.held.names)
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
         self.data = mujoco.MjData(self.model)
