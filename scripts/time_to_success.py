@@ -2,7 +2,8 @@
 protocol on the robot's target model, and print training time (collection + learning, from the
 run's MCAP log) against the verdict.
 
-    python scripts/time_to_success.py runs/velocity_flat_quadruped/<stamp> [--every 2] [--json out.json]
+    python scripts/time_to_success.py RUN [--every 2] [--json out.json] [--plot curve.png]
+    python scripts/time_to_success.py RUN --from-json out.json --plot curve.png   # replot only
 """
 
 from __future__ import annotations
@@ -42,6 +43,46 @@ def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
     return sorted(found)
 
 
+def plot_curve(run_dir: Path, rows: list[dict], path: Path, criteria: dict) -> None:
+    """Training reward and tracking terms against training minutes, with each judged checkpoint's
+    sim2sim RMSEs against the success limits."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    scalars = read_run_scalars(run_segments(run_dir))
+    seconds = training_seconds(run_dir)
+
+    def minutes(points: list[tuple[int, float]]) -> tuple[list[float], list[float]]:
+        kept = [(seconds[it] / 60, v) for it, v in points if it in seconds]
+        return [m for m, _ in kept], [v for _, v in kept]
+
+    fig = Figure(figsize=(10, 3.4), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    left, mid, right = fig.subplots(1, 3)
+    left.plot(*minutes(scalars["Train/mean_reward"]))
+    left.set_title("mean episode return", fontsize=9)
+    for tag in ("Episode_Reward/track_lin_vel_xy", "Episode_Reward/track_ang_vel_z"):
+        mid.plot(*minutes(scalars[tag]), label=tag.split("/")[1])
+    mid.set_title("tracking terms (per second)", fontsize=9)
+    mid.legend(fontsize=7)
+    t = [r["train_s"] / 60 for r in rows]
+    right.plot(t, [r["lin_vel_rmse_mps"] for r in rows], "o-", label="lin vel RMSE [m/s]")
+    right.plot(t, [r["yaw_rate_rmse_radps"] for r in rows], "s-", label="yaw rate RMSE [rad/s]")
+    right.axhline(criteria["max_lin_vel_rmse_mps"], color="C0", linestyle=":")
+    right.axhline(criteria["max_yaw_rate_rmse_radps"], color="C1", linestyle=":")
+    first = next((r for r in rows if r["success"]), None)
+    if first is not None:
+        for ax in (left, mid, right):
+            ax.axvline(first["train_s"] / 60, color="green", alpha=0.5)
+    right.set_title("sim2sim on the target model (dotted: limits)", fontsize=9)
+    right.legend(fontsize=7)
+    for ax in (left, mid, right):
+        ax.set_xlabel("training time [min]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+    fig.savefig(path)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
@@ -49,7 +90,14 @@ def main() -> None:
     parser.add_argument("--from-iteration", type=int, default=1)
     parser.add_argument("--stop-at-first", action="store_true", help="stop at the first success")
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--plot", type=Path, help="write the training curve with the verdicts as PNG")
+    parser.add_argument("--from-json", type=Path, help="reuse a previous --json result (no evaluation)")
     args = parser.parse_args()
+    if args.from_json:
+        saved = json.loads(args.from_json.read_text())
+        if args.plot:
+            plot_curve(args.run, saved["rows"], args.plot, saved["criteria"])
+        return
     seconds = training_seconds(args.run)
     rows = []
     selected = [c for c in checkpoints(args.run) if c[0] >= args.from_iteration][:: args.every]

@@ -89,4 +89,8 @@ def test_jax_terms_equal_the_torch_terms_on_the_same_state() -> None:
     out = json.loads(result.stdout.strip().splitlines()[-1])
     assert out["obs"] < 1e-4, out  # float32 JAX against float64 torch
     for name, (jax_value, torch_value) in out["terms"].items():
-        assert abs(jax_value - torch_value) <= 1e-4 * max(1.0, abs(torch_value)), (name, jax_value, torch_value)
+        assert abs(jax_value - torch_value) <= 1e-4 * max(1.0, abs(torch_value)), (
+            name,
+            jax_value,
+            torch_value,
+        )

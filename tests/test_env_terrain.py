@@ -25,7 +25,10 @@ SMALL_GRID = [
 @pytest.mark.parametrize("backend", ["native", "mjx"])
 def test_robots_spawn_on_their_tiles_and_stand_on_the_height_field(backend: str) -> None:
     cfg = small_config(
-        "task=velocity_flat_quadruped", "task.randomization.push_interval_s=0", *SMALL_GRID, f"backend={backend}"
+        "task=velocity_flat_quadruped",
+        "task.randomization.push_interval_s=0",
+        *SMALL_GRID,
+        f"backend={backend}",
     )
     env = make_env(cfg, num_envs=8)
     assert env.model.nhfield == 1

@@ -11,6 +11,7 @@ from conftest import small_config
 from onnx import TensorProto, helper
 
 from legged_rl.config import REPO_ROOT
+from legged_rl.eval.sim2sim import load_policy
 from legged_rl.eval.success import SuccessCriteria, criteria_for, judge, pooled_rmse, sim2sim_success
 from legged_rl.export.onnx_export import build_contract
 from legged_rl.sim.model import resolve_asset
@@ -23,9 +24,12 @@ def zero_policy(task: str, path: Path) -> Path:
     """An ONNX policy with the task's real contract whose action is always zero."""
     cfg = small_config(f"task={task}")
     contract = build_contract(cfg, make_env(cfg, num_envs=1))
-    weight = helper.make_tensor("w", TensorProto.FLOAT, [contract.obs_dim, contract.num_actions], [0.0] * (
-        contract.obs_dim * contract.num_actions
-    ))
+    weight = helper.make_tensor(
+        "w",
+        TensorProto.FLOAT,
+        [contract.obs_dim, contract.num_actions],
+        [0.0] * (contract.obs_dim * contract.num_actions),
+    )
     graph = helper.make_graph(
         [helper.make_node("MatMul", ["obs", "w"], ["actions"])],
         "zero",
@@ -87,13 +91,13 @@ def test_zero_policy_falls_on_the_menagerie_g1(tmp_path: Path) -> None:
 SHIPPED = sorted(POLICIES.glob("*/policy.onnx"))
 
 
-@pytest.mark.skipif(not SHIPPED, reason="no pretrained policy shipped yet")
+def test_pretrained_policies_are_shipped() -> None:
+    assert SHIPPED, f"no */policy.onnx under {POLICIES}"
+
+
 @pytest.mark.parametrize("policy", SHIPPED, ids=[p.parent.name for p in SHIPPED])
 def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> None:
-    from legged_rl.eval.sim2sim import load_policy
-
     contract = load_policy(policy)[1]
-    if not contract.target_model:
-        pytest.skip("the robot has no sim2sim target model")
+    assert contract.target_model, "a shipped policy names the model it was judged on"
     report = sim2sim_success(policy, tmp_path, resolve_asset(contract.target_model))
     assert report["verdict"]["success"], report["verdict"]
