@@ -23,14 +23,13 @@ def robot_cfg() -> RobotConfig:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(RobotConfig), raw))  # type: ignore[return-value]
 
 
-def load(path: str, contact_sensors: bool = True) -> mujoco.MjModel:
-    """The model with a touch sensor on each foot site and (optionally) the env's contact sensors
-    on the foot and undesired-contact bodies."""
+def load(path: str) -> mujoco.MjModel:
+    """The model with a touch sensor on each foot site and the env's contact sensors (touch on a
+    box fitted around each body) on the foot and undesired-contact bodies."""
     cfg = robot_cfg()
     sensors = [SensorRequest("touch", site, f"{site}_touch") for site in cfg.foot_sites]
-    if contact_sensors:
-        bodies = cfg.foot_bodies + cfg.undesired_contact_bodies
-        sensors += [SensorRequest("contact", b, f"{b}_contact") for b in bodies]
+    bodies = cfg.foot_bodies + cfg.undesired_contact_bodies
+    sensors += [SensorRequest("body_touch", b, f"{b}_contact") for b in bodies]
     return build_model(resolve_asset(path), sensors)
 
 
@@ -58,12 +57,9 @@ def jnt_ids(m: mujoco.MjModel) -> np.ndarray:
 def test_loads_in_mujoco_and_mjx(path: str) -> None:
     from mujoco import mjx
 
-    assert load(path).nsensor == 4 + 4 + 9
-    # MJX has no body contact sensors (that is the env's, not the robot's, concern): the robot
-    # itself, with its foot touch sensors, must go to MJX.
-    m = load(path, contact_sensors=False)
+    m = load(path)
+    assert m.nsensor == 4 + 4 + 9
     assert m.nu == 12 and len(joint_names(m)) == 12
-    assert m.nsensor == 4
     assert m.key("home").id == 0
     mjx.put_model(m)  # raises on features MJX lacks
 
@@ -164,8 +160,8 @@ def stand(path: str, kp: np.ndarray, kd: np.ndarray) -> dict[str, np.ndarray]:
         tilt.append(np.arccos(np.clip(d.xmat[m.body("trunk").id][8], -1.0, 1.0)))
         forces.append(d.sensordata[touch].copy())
         other_contacts.append(sum(not {c.geom1, c.geom2} & feet for c in d.contact[: d.ncon]))
-        down.append(d.sensordata[foot_contact] > 0.5)
-        bad.append(d.sensordata[undesired] > 0.5)
+        down.append(d.sensordata[foot_contact] > cfg.contact_threshold_n)
+        bad.append(d.sensordata[undesired] > cfg.contact_threshold_n)
     return {
         "z0": m.key("home").qpos[2],
         "height": np.array(height),
@@ -181,8 +177,8 @@ def stand(path: str, kp: np.ndarray, kd: np.ndarray) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("path", [TRAIN, HW])
 def test_stands_at_home_on_its_four_feet(path: str) -> None:
-    """Targets held at home with the PD law of the config, three times stiffer (the config's kp 20
-    cannot hold a 12 kg Go1 still in this crouch, see the next test): standing, on the feet only."""
+    """Targets held at home with the PD law of the config, three times stiffer (at the config's kp 35
+    the 12 kg robot sags ~4 cm, see the next test): standing still, on the feet only."""
     cfg = robot_cfg()
     r = stand(path, 3 * np.array(cfg.kp), 3 * np.array(cfg.kd))
     assert np.abs(r["height"] - r["z0"]).max() < 0.03
@@ -198,16 +194,16 @@ def test_stands_at_home_on_its_four_feet(path: str) -> None:
 
 
 @pytest.mark.parametrize("path", [TRAIN, HW])
-def test_config_gains_sag_without_falling(path: str) -> None:
-    """With the config's own gains (legged_gym's kp 20, kd 0.5) and zero action the robot sags a
-    lot and ends on its rear knees, but it is no fall by the config's limits and keeps all four
-    feet loaded: an untrained policy starts episodes that do not end at once."""
+def test_config_gains_hold_it_up_where_legged_gyms_do_not(path: str) -> None:
+    """With the config's gains (kp 35, kd 0.5) and zero action the robot sags ~4-5 cm but stands on
+    its four feet alone; with legged_gym's softer kp 20 it sinks onto its rear knees (the reason for
+    the config's choice)."""
     cfg = robot_cfg()
     r = stand(path, np.array(cfg.kp), np.array(cfg.kd))
-    assert r["height"].min() > cfg.min_base_height_m
-    assert r["tilt"].max() < 0.3 < cfg.max_tilt_rad
-    assert (r["touch"][len(r["touch"]) // 2 :] > 1.0).all()
-    assert r["foot_contact"][len(r["touch"]) // 2 :].all()
-    assert r["undesired"][-1].any()  # the knees, as the config comment says
-    assert 0.04 < r["z0"] - r["height"][-1] < 0.12  # documents the sag the config comment states
+    assert 0.02 < r["z0"] - r["height"][-1] < 0.06
+    assert r["tilt"].max() < 0.15
+    half = len(r["touch"]) // 2
+    assert r["foot_contact"][half:].all() and not r["undesired"][half:].any()
     assert np.abs(r["qvel"]).max() < 0.05  # it settles
+    soft = stand(path, np.full(12, 20.0), np.full(12, 0.5))
+    assert soft["undesired"][-1].any() and soft["height"].min() > cfg.min_base_height_m

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import small_config
 
 from legged_rl.eval.sim2sim import EvalSettings, evaluate
 from legged_rl.export.onnx_export import export_run
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
 from legged_rl.train import Runner, latest_checkpoint, load_run_config, make_env, rsl_rl_config, train
-from tests.conftest import small_config
 
 
 def _optimizer_tensors(state: dict) -> list[torch.Tensor]:
