@@ -22,7 +22,7 @@ from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import VelocityCommand
 from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
-from legged_rl.envs.terrain import EnvTerrain
+from legged_rl.envs.terrain import EnvTerrain, scan_grid
 from legged_rl.sim.model import (
     SensorRequest,
     held_joints,
@@ -81,9 +81,10 @@ class LeggedEnv(VecEnv):
         # Every actuator starts at its joint's home pose; the policy's joints then follow the policy,
         # the others (e.g. a humanoid's arms in a legs-only config) stay held there.
         home = torch.from_numpy(home_qpos(self.model))
-        held_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[:, 0]]
-        self.ctrl = home[held_qpos].repeat(self.num_envs, 1)
-        self.base_body = int(self.model.jnt_bodyid[np.flatnonzero(self.model.jnt_type == 0)[0]])
+        actuator_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[:, 0]]  # joint actuators
+        self.ctrl = home[actuator_qpos].repeat(self.num_envs, 1)
+        free = np.flatnonzero(self.model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0]
+        self.base_body = int(self.model.jnt_bodyid[free])
 
         self.num_actions = n
         self.control_dt_s = robot.sim_dt_s * robot.decimation
@@ -125,14 +126,7 @@ class LeggedEnv(VecEnv):
         self.action_delay = ActionDelay(rand, self.num_envs, n, self.generator)
         self.pushes = Pushes(rand, self.num_envs, self.control_dt_s, self.generator)
 
-        scan = self.task_cfg.height_scan
-        xs = torch.arange(
-            -scan.size_x_m / 2, scan.size_x_m / 2 + 1e-9, scan.resolution_m, dtype=torch.float64
-        )
-        ys = torch.arange(
-            -scan.size_y_m / 2, scan.size_y_m / 2 + 1e-9, scan.resolution_m, dtype=torch.float64
-        )
-        self.height_scan_points = torch.cartesian_prod(xs, ys)
+        self.height_scan_points = scan_grid(self.task_cfg.height_scan)
         """(P, 2) height-scan sample points in the base's yaw frame."""
 
         self._check_obs_terms()
@@ -316,9 +310,9 @@ class LeggedEnv(VecEnv):
         return total
 
     def _sensor_adr(self, names: list[str], dim: int) -> torch.Tensor:
-        adr = [self.model.sensor(name).adr[0] for name in names]
-        idx = torch.as_tensor([[a + k for k in range(dim)] for a in adr], dtype=torch.long)
-        return idx.reshape(len(names), dim).squeeze(-1) if dim == 1 else idx.reshape(len(names), dim)
+        """sensordata columns of the named sensors: (len(names),) for scalars, else (len(names), dim)."""
+        start = torch.as_tensor([int(self.model.sensor(name).adr[0]) for name in names], dtype=torch.long)
+        return start if dim == 1 else start[:, None] + torch.arange(dim)
 
     def _push(self, ids: torch.Tensor) -> None:
         """Kick the base's planar velocity (world frame) of envs `ids`."""

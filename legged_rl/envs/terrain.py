@@ -10,7 +10,16 @@ import mujoco
 import numpy as np
 import torch
 
+from legged_rl.config import HeightScanConfig
 from legged_rl.terrain import TerrainConfig, TerrainCurriculum, build_terrain
+
+
+def scan_grid(cfg: HeightScanConfig) -> torch.Tensor:
+    """(P, 2) height-scan sample points in the base's yaw frame, centred on the base."""
+    half_x, half_y, step = cfg.size_x_m / 2, cfg.size_y_m / 2, cfg.resolution_m
+    xs = torch.arange(-half_x, half_x + 1e-9, step, dtype=torch.float64)
+    ys = torch.arange(-half_y, half_y + 1e-9, step, dtype=torch.float64)
+    return torch.cartesian_prod(xs, ys)
 
 
 class EnvTerrain:
