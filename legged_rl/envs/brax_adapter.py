@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
 from legged_rl.compat import jax_brax
 from legged_rl.compose import compose_config
 from legged_rl.config import TrainConfig
-from legged_rl.sim.model import SensorRequest, prepare_model, resolve_asset, root_joint_adr
+from legged_rl.envs.legged_env import prepare_robot_model
+from legged_rl.sim.model import SensorRequest, root_joint_adr
 
 
 def rotate_inverse(quat: jax.Array, vec: jax.Array) -> jax.Array:
@@ -32,16 +32,7 @@ class BraxVelocityEnv(Env):
     def __init__(self, cfg: TrainConfig) -> None:
         robot, task = cfg.robot, cfg.task
         sensors = [SensorRequest("body_touch", b, f"{b}_contact") for b in robot.foot_bodies]
-        model, joints = prepare_model(
-            resolve_asset(robot.mjcf),
-            robot.joint_names,
-            np.array(robot.kp),
-            np.array(robot.kd),
-            np.array(robot.torque_limit),
-            robot.sim_dt_s,
-            sensors,
-            integrator=robot.integrator,
-        )
+        model, joints = prepare_robot_model(robot, sensors)
         self._mx = mjx.put_model(model)
         self._qpos0 = jnp.asarray(model.qpos0)
         self._nv = model.nv

@@ -16,7 +16,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from legged_rl.compose import UserError
-from legged_rl.config import ObsTerm, TrainConfig
+from legged_rl.config import ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import VelocityCommand
@@ -24,6 +24,7 @@ from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
 from legged_rl.sim.model import (
+    JointMap,
     SensorRequest,
     held_joints,
     home_qpos,
@@ -59,17 +60,7 @@ class LeggedEnv(VecEnv):
         self.terrain = EnvTerrain(cfg.terrain, self.num_envs, self.generator)
         # MuJoCo's subtree contact sensor has no MJX version: self-collisions are counted on native.
         self._senses_self_contact = cfg.backend.name == "native"
-        self.model, self.joints = prepare_model(
-            resolve_asset(robot.mjcf),
-            robot.joint_names,
-            np.array(robot.kp),
-            np.array(robot.kd),
-            np.array(robot.torque_limit),
-            robot.sim_dt_s,
-            self.sensors(),
-            edit=self.terrain.edit_spec,
-            integrator=robot.integrator,
-        )
+        self.model, self.joints = prepare_robot_model(robot, self.sensors(), edit=self.terrain.edit_spec)
         self.held = held_joints(self.model, robot.joint_names)
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
         # MuJoCo would silently reset an unstable sim to its rest pose; keep the bad state visible
@@ -381,6 +372,23 @@ class LeggedEnv(VecEnv):
         self.feet_air_time[ids] = 0.0
         self.episode_length_buf[ids] = 0
         self.commands.resample(ids)
+
+
+def prepare_robot_model(
+    robot: RobotConfig, sensors: list[SensorRequest], edit: Callable[[mujoco.MjSpec], None] | None = None
+) -> tuple[mujoco.MjModel, JointMap]:
+    """`prepare_model` with a robot config's MJCF, joints, PD law, timestep and integrator."""
+    return prepare_model(
+        resolve_asset(robot.mjcf),
+        robot.joint_names,
+        np.array(robot.kp),
+        np.array(robot.kd),
+        np.array(robot.torque_limit),
+        robot.sim_dt_s,
+        sensors,
+        edit=edit,
+        integrator=robot.integrator,
+    )
 
 
 def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:
