@@ -73,9 +73,12 @@ class RobotConfig:
     init_base_height_m: float = MISSING
     sim_dt_s: float = 0.005
     decimation: int = 4
+    """Physics substeps per control step."""
     integrator: str = ""
     """Override the MJCF's integrator ("euler", "implicitfast", ...); empty keeps the file's."""
-    """Physics substeps per control step."""
+    lock_held_joints: bool = False
+    """Weld the actuated joints outside joint_names at their home pose in training (fewer dofs,
+    faster physics). The contract still lists them as held, so a sim2sim target holds them by PD."""
     min_base_height_m: float = MISSING
     """A base below this height counts as a fall."""
     max_tilt_rad: float = 1.0

@@ -18,6 +18,9 @@ kp: [75, 75, 75, 75, 20, 2, 75, 75, 75, 75, 20, 2]
 kd: [2, 2, 2, 2, 1, 0.2, 2, 2, 2, 2, 1, 0.2]
 torque_limit: [88, 139, 88, 139, 50, 50, 88, 139, 88, 139, 50, 50]
 undesired_contact_bodies: []
+# Train with the held joints welded at "home": 18 dofs instead of 35, 1.7x the env steps/s at 512
+# envs. The contract still lists them as held, and the evaluator holds them by PD on Menagerie's G1.
+lock_held_joints: true
 # mjlab's G1 recipe steps 5 ms x 4 (50 Hz policy). With the implicit-in-velocity integrator that
 # is stable here (the scene's explicit Euler needs 2 ms) and halves the physics cost.
 integrator: implicitfast

@@ -38,7 +38,7 @@ critic_obs:
   - {name: added_mass, scale: 1.0}
 rewards:
   track_lin_vel_xy: 1.0
-  track_ang_vel_z: 0.5
+  track_ang_vel_z: 1.0
   lin_vel_z: -2.0
   ang_vel_xy: -0.05
   flat_orientation: -1.0

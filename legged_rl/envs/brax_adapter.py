@@ -32,7 +32,7 @@ class BraxVelocityEnv(Env):
     def __init__(self, cfg: TrainConfig) -> None:
         robot, task = cfg.robot, cfg.task
         sensors = [SensorRequest("body_touch", b, f"{b}_contact") for b in robot.foot_bodies]
-        model, joints = prepare_robot_model(robot, sensors)
+        model, joints, _ = prepare_robot_model(robot, sensors)
         self._mx = mjx.put_model(model)
         self._qpos0 = jnp.asarray(model.qpos0)
         self._nv = model.nv

@@ -24,10 +24,13 @@ from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
 from legged_rl.sim.model import (
+    HeldJoints,
     JointMap,
     SensorRequest,
+    build_model,
     held_joints,
     home_qpos,
+    lock_joints,
     prepare_model,
     resolve_asset,
     root_joint_adr,
@@ -60,8 +63,9 @@ class LeggedEnv(VecEnv):
         self.terrain = EnvTerrain(cfg.terrain, self.num_envs, self.generator)
         # MuJoCo's subtree contact sensor has no MJX version: self-collisions are counted on native.
         self._senses_self_contact = cfg.backend.name == "native"
-        self.model, self.joints = prepare_robot_model(robot, self.sensors(), edit=self.terrain.edit_spec)
-        self.held = held_joints(self.model, robot.joint_names)
+        self.model, self.joints, self.held = prepare_robot_model(
+            robot, self.sensors(), edit=self.terrain.edit_spec
+        )
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
         # MuJoCo would silently reset an unstable sim to its rest pose; keep the bad state visible
         # instead, so the env resets it itself and counts it.
@@ -376,19 +380,34 @@ class LeggedEnv(VecEnv):
 
 def prepare_robot_model(
     robot: RobotConfig, sensors: list[SensorRequest], edit: Callable[[mujoco.MjSpec], None] | None = None
-) -> tuple[mujoco.MjModel, JointMap]:
-    """`prepare_model` with a robot config's MJCF, joints, PD law, timestep and integrator."""
-    return prepare_model(
-        resolve_asset(robot.mjcf),
+) -> tuple[mujoco.MjModel, JointMap, HeldJoints]:
+    """`prepare_model` with a robot config's MJCF, joints, PD law, timestep and integrator, and the
+    joints it holds. With `robot.lock_held_joints` those are welded at their targets instead (they
+    are still returned: the contract asks a sim2sim target to hold them by PD)."""
+    mjcf = resolve_asset(robot.mjcf)
+    build_edit = edit
+    held = None
+    if robot.lock_held_joints:
+        unlocked = build_model(mjcf)
+        held = held_joints(unlocked, robot.joint_names)
+
+        def build_edit(spec: mujoco.MjSpec) -> None:
+            if edit is not None:
+                edit(spec)
+            lock_joints(spec, unlocked, held)
+
+    model, joints = prepare_model(
+        mjcf,
         robot.joint_names,
         np.array(robot.kp),
         np.array(robot.kd),
         np.array(robot.torque_limit),
         robot.sim_dt_s,
         sensors,
-        edit=edit,
+        edit=build_edit,
         integrator=robot.integrator,
     )
+    return model, joints, held or held_joints(model, robot.joint_names)
 
 
 def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:

@@ -292,6 +292,47 @@ def held_joints(model: mujoco.MjModel, policy_joints: Sequence[str]) -> HeldJoin
     return HeldJoints(names, target, kp, kd, limit)
 
 
+def lock_joints(spec: mujoco.MjSpec, model: mujoco.MjModel, held: HeldJoints) -> None:
+    """Weld held hinge joints at their targets: delete each joint and its actuator, turning the child
+    body about the joint axis by the target angle. `model` is `spec` compiled unchanged (it gives
+    qpos addresses for the keyframes). Fewer dofs: a legs-only humanoid steps about twice as fast."""
+    drop_qpos: list[int] = []
+    drop_dof: list[int] = []
+    drop_ctrl: list[int] = []
+    for name, angle in zip(held.names, held.target_pos, strict=True):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if model.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+            raise ModelError(f"can only lock hinge joints; '{name}' is not one")
+        joint = spec.joint(name)
+        body = joint.parent
+        # The body frame turned by `angle` about the joint axis through the joint's anchor.
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, np.asarray(joint.axis, dtype=float), angle)
+        turned_anchor = np.zeros(3)
+        mujoco.mju_rotVecQuat(turned_anchor, np.asarray(joint.pos, dtype=float), turn)
+        shift = np.zeros(3)
+        mujoco.mju_rotVecQuat(
+            shift, np.asarray(joint.pos, dtype=float) - turned_anchor, np.asarray(body.quat)
+        )
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, np.asarray(body.quat, dtype=float), turn)
+        body.pos = np.asarray(body.pos) + shift
+        body.quat = quat
+        drop_qpos.append(int(model.jnt_qposadr[jid]))
+        drop_dof.append(int(model.jnt_dofadr[jid]))
+        on_joint = (model.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT) & (model.actuator_trnid[:, 0] == jid)
+        drop_ctrl.extend(np.flatnonzero(on_joint).tolist())
+        for actuator in list(spec.actuators):
+            if actuator.target == name:
+                spec.delete(actuator)
+        spec.delete(joint)
+    for key in spec.keys:
+        for field, drop in (("qpos", drop_qpos), ("qvel", drop_dof), ("ctrl", drop_ctrl)):
+            values = np.asarray(getattr(key, field))
+            if len(values):
+                setattr(key, field, np.delete(values, drop))
+
+
 def prepare_model(
     mjcf_path: str | Path,
     joint_names: Sequence[str],
