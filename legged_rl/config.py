@@ -147,10 +147,37 @@ class TaskConfig:
     """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     height_scan: HeightScanConfig = field(default_factory=HeightScanConfig)
+    history_length: int = 1
+    """Frames of `policy_obs` the policy reads, oldest first. Above 1 the env adds a
+    `policy_history` group and the exported policy takes the whole history."""
+    estimator_obs: list[ObsTerm] = field(default_factory=list)
+    """What a state estimator learns to predict (DreamWaq: base velocity): the `estimator_target`
+    group, a training target only, never a policy input."""
+    privileged_policy: bool = False
+    """A teacher: its policy may read privileged terms. It is distilled into a student, not deployed."""
+    teacher_obs: list[ObsTerm] = field(default_factory=list)
+    """A student's teacher's policy terms: the `teacher` group. Filled from the teacher run's config
+    when training starts."""
     reset_joint_noise_rad: float = 0.1
     reset_base_vel_noise: float = 0.1
     max_qvel: float = 1000.0
     """An env whose |qvel| exceeds this (or is not finite) is counted as exploded and reset."""
+
+
+@dataclass
+class EstimatorConfig:
+    """DreamWaq's β-VAE context estimator (Nahrendra et al. 2023) and the weights of its loss."""
+
+    latent_dim: int = 16
+    encoder_hidden_dims: list[int] = field(default_factory=lambda: [128, 64])
+    decoder_hidden_dims: list[int] = field(default_factory=lambda: [64, 128])
+    velocity_loss_weight: float = 1.0
+    """λ_v of MSE(v̂, v)."""
+    reconstruction_loss_weight: float = 1.0
+    """λ_r of MSE(ô_{t+1}, o_{t+1})."""
+    kl_weight: float = 0.1
+    """β of the KL term; the paper gives none, reimplementations use 0.1 to 10."""
+    learning_rate: float = 1.0e-3
 
 
 @dataclass
@@ -177,6 +204,12 @@ class AlgoConfig:
     max_grad_norm: float = 1.0
     schedule: str = "adaptive"
     desired_kl: float = 0.01
+    estimator: EstimatorConfig = field(default_factory=lambda: EstimatorConfig())
+    """algo=dreamwaq: the context estimator and its loss."""
+    gradient_length: int = 15
+    """algo=distillation: per-step batches summed into one student gradient step (rsl-rl's default)."""
+    loss_type: str = "mse"
+    """algo=distillation: "mse" or "huber" between student and teacher actions."""
 
 
 @dataclass
@@ -206,6 +239,8 @@ class TrainConfig:
     device: str = "cpu"
     progress: bool = True
     """Show a progress bar instead of rsl-rl's per-iteration console block."""
+    teacher_run: str = ""
+    """algo=distillation: the teacher's run folder (its latest checkpoint and its observation terms)."""
     task: TaskConfig = MISSING
     robot: RobotConfig = MISSING
     algo: AlgoConfig = MISSING

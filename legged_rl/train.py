@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import yaml
 from omegaconf import OmegaConf
-from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import distributed, registry
@@ -29,36 +29,96 @@ CONFIG_FILE = "config.yaml"
 _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 
 
-def rsl_rl_config(cfg: TrainConfig) -> dict:
-    """The train_cfg dict rsl-rl-lib's OnPolicyRunner expects, from our typed algo config."""
+ALGORITHMS = ("ppo", "dreamwaq", "distillation")
+
+
+def policy_group(cfg: TrainConfig) -> str:
+    """The observation group a policy reads: one frame, or the stacked history."""
+    return "policy_history" if cfg.task.history_length > 1 else "policy"
+
+
+def actor_config(cfg: TrainConfig) -> dict:
+    """rsl-rl model config of the deployed policy (PPO's actor, DreamWaq's actor, the student)."""
     a = cfg.algo
-    return {
+    actor = {
+        "class_name": "MLPModel",
+        "hidden_dims": list(a.actor_hidden_dims),
+        "activation": a.activation,
+        "obs_normalization": a.obs_normalization,
+        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": a.init_noise_std},
+    }
+    if a.name == "dreamwaq":
+        e = a.estimator
+        actor.update(
+            class_name="legged_rl.models.dreamwaq:DreamWaqActor",
+            history_length=cfg.task.history_length,
+            latent_dim=e.latent_dim,
+            encoder_hidden_dims=list(e.encoder_hidden_dims),
+            decoder_hidden_dims=list(e.decoder_hidden_dims),
+        )
+    return actor
+
+
+def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
+    """The train_cfg dict rsl-rl-lib's runners expect, from our typed algo config. A distillation
+    run also needs its `teacher` run's config (the teacher network's shape)."""
+    a = cfg.algo
+    if a.name not in ALGORITHMS:
+        raise UserError(f"unknown algo '{a.name}' (known: {', '.join(ALGORITHMS)})")
+    common = {
         "run_name": cfg.task.name,
         "num_steps_per_env": a.num_steps_per_env,
         "save_interval": a.save_interval,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
         "logger": {"class_name": "legged_rl.logging.rsl_writer:McapLogWriter"},
-        "algorithm": {
-            "class_name": "PPO",
-            "learning_rate": a.learning_rate,
-            "num_learning_epochs": a.num_learning_epochs,
-            "num_mini_batches": a.num_mini_batches,
-            "clip_param": a.clip_param,
-            "gamma": a.gamma,
-            "lam": a.lam,
-            "value_loss_coef": a.value_loss_coef,
-            "entropy_coef": a.entropy_coef,
-            "max_grad_norm": a.max_grad_norm,
-            "schedule": a.schedule,
-            "desired_kl": a.desired_kl,
-        },
-        "actor": {
-            "class_name": "MLPModel",
-            "hidden_dims": list(a.actor_hidden_dims),
-            "activation": a.activation,
-            "obs_normalization": a.obs_normalization,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": a.init_noise_std},
-        },
+    }
+    if a.name == "distillation":
+        if teacher is None:
+            raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
+        teacher_actor = actor_config(teacher)  # the teacher labels with its mean action
+        return {
+            **common,
+            "obs_groups": {"student": [policy_group(cfg)], "teacher": ["teacher"]},
+            "algorithm": {
+                "class_name": "Distillation",
+                "learning_rate": a.learning_rate,
+                "num_learning_epochs": a.num_learning_epochs,
+                "gradient_length": a.gradient_length,
+                "max_grad_norm": a.max_grad_norm,
+                "loss_type": a.loss_type,
+            },
+            "student": actor_config(cfg),
+            "teacher": teacher_actor,
+        }
+    algorithm = {
+        "class_name": "PPO",
+        "learning_rate": a.learning_rate,
+        "num_learning_epochs": a.num_learning_epochs,
+        "num_mini_batches": a.num_mini_batches,
+        "clip_param": a.clip_param,
+        "gamma": a.gamma,
+        "lam": a.lam,
+        "value_loss_coef": a.value_loss_coef,
+        "entropy_coef": a.entropy_coef,
+        "max_grad_norm": a.max_grad_norm,
+        "schedule": a.schedule,
+        "desired_kl": a.desired_kl,
+    }
+    if a.name == "dreamwaq":
+        if cfg.task.history_length < 2 or not cfg.task.estimator_obs:
+            raise UserError("algo=dreamwaq needs task.history_length > 1 and task.estimator_obs")
+        e = a.estimator
+        algorithm.update(
+            class_name="legged_rl.algos.dreamwaq:DreamWaqPPO",
+            velocity_loss_weight=e.velocity_loss_weight,
+            reconstruction_loss_weight=e.reconstruction_loss_weight,
+            kl_weight=e.kl_weight,
+            estimator_learning_rate=e.learning_rate,
+        )
+    return {
+        **common,
+        "obs_groups": {"actor": [policy_group(cfg)], "critic": ["critic"]},
+        "algorithm": algorithm,
+        "actor": actor_config(cfg),
         "critic": {
             "class_name": "MLPModel",
             "hidden_dims": list(a.critic_hidden_dims),
@@ -146,6 +206,21 @@ class Runner(OnPolicyRunner):
         return loaded.get("infos")
 
 
+class StudentRunner(Runner, DistillationRunner):
+    """rsl-rl's DistillationRunner (DAgger: the student acts, the frozen teacher labels every state
+    it visits) with our checkpoints and logs."""
+
+    def load_teacher(self, path: Path) -> None:
+        """The teacher's weights from its PPO run's checkpoint (its actor)."""
+        try:
+            loaded = torch.load(path, weights_only=False, map_location="cpu")
+            if "actor_state_dict" not in loaded:
+                raise ValueError("not a PPO checkpoint (no actor_state_dict)")
+            self.alg.load(loaded, {"teacher": True}, strict=True)
+        except Exception as err:
+            raise UserError(f"teacher checkpoint {path} does not fit this student: {one_line(err)}") from err
+
+
 def atomic_torch_save(obj: object, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     torch.save(obj, tmp)
@@ -229,14 +304,26 @@ def _train(cfg: TrainConfig, info: DistInfo) -> Path:
     if info.enabled:
         torch.set_num_threads(distributed.threads_per_rank(info))
     # Ranks explore differently (env commands, resets, action noise); rank 0's model is broadcast in learn().
+    teacher = None
+    if cfg.algo.name == "distillation":
+        if not cfg.teacher_run:
+            raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
+        teacher = load_run_config(Path(cfg.teacher_run))
+        # The student's envs compute the teacher's own observation terms for it to label with.
+        cfg = dataclasses.replace(
+            cfg, task=dataclasses.replace(cfg.task, teacher_obs=teacher.task.policy_obs)
+        )
     seed_everything(cfg.seed + info.rank)
     env = make_env(rank_config(cfg, info))
+    runner_class = StudentRunner if teacher is not None else Runner
     # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
     with contextlib.redirect_stdout(io.StringIO()):
-        runner = Runner(env, rsl_rl_config(cfg), log_dir=str(run_dir), progress=cfg.progress)
+        runner = runner_class(env, rsl_rl_config(cfg, teacher), log_dir=str(run_dir), progress=cfg.progress)
     runner.add_git_repo_to_log(str(REPO_ROOT))
     if cfg.resume:
         runner.load(str(checkpoint))
+    elif teacher is not None:
+        runner.load_teacher(latest_checkpoint(Path(cfg.teacher_run)))
     remaining = cfg.max_iterations - runner.current_learning_iteration
     if remaining <= 0:
         raise UserError(

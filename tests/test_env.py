@@ -109,6 +109,11 @@ def test_privileged_term_in_policy_group_is_rejected(term: str) -> None:
 def test_no_task_feeds_its_policy_a_privileged_term(task: str) -> None:
     cfg = small_config(f"task={task}")
     policy_terms = {t.name for t in cfg.task.policy_obs}
+    if cfg.task.privileged_policy:  # only a teacher, and only one that a student task distills
+        assert (
+            task.endswith("_teacher") and task.removesuffix("_teacher") + "_student" in registry.task_names()
+        )
+        return
     assert policy_terms <= set(obs_terms.DEPLOYABLE), policy_terms - set(obs_terms.DEPLOYABLE)
     assert not policy_terms & set(obs_terms.PRIVILEGED)
     assert "base_lin_vel" not in policy_terms

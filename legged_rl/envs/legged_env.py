@@ -20,6 +20,7 @@ from legged_rl.config import ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import VelocityCommand
+from legged_rl.envs.history import ObservationHistory
 from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
@@ -131,7 +132,12 @@ class LeggedEnv(VecEnv):
             raise UserError(f"unknown reward terms {unknown} (known: {sorted(self.reward_functions)})")
         self.episode_sums = {k: torch.zeros(self.num_envs, dtype=torch.float64) for k in self.reward_weights}
         self.exploded_total = 0
+        self.history: ObservationHistory | None = None
         self.reset_all()
+        if self.task_cfg.history_length > 1:
+            frame = self._observe(self.task_cfg.policy_obs, noise=self.add_noise)
+            self.history = ObservationHistory(self.num_envs, self.task_cfg.history_length, frame.shape[1])
+            self.history.push(frame)
 
     # ----- what a task may override -----
     def sensors(self) -> list[SensorRequest]:
@@ -238,13 +244,20 @@ class LeggedEnv(VecEnv):
 
     # ----- VecEnv -----
     def get_observations(self) -> TensorDict:
-        return TensorDict(
-            {
-                "policy": self._observe(self.task_cfg.policy_obs, noise=self.add_noise),
-                "critic": self._observe(self.task_cfg.critic_obs, noise=False),
-            },
-            batch_size=[self.num_envs],
-        )
+        """Groups: `policy` (one frame), `critic`; and where the task asks for them `policy_history`
+        (N, H * frame, oldest first), `estimator_target` and `teacher`."""
+        return self._observations(self._observe(self.task_cfg.policy_obs, noise=self.add_noise))
+
+    def _observations(self, policy: torch.Tensor) -> TensorDict:
+        task = self.task_cfg
+        groups = {"policy": policy, "critic": self._observe(task.critic_obs, noise=False)}
+        if self.history is not None:
+            groups["policy_history"] = self.history.flat()
+        if task.estimator_obs:
+            groups["estimator_target"] = self._observe(task.estimator_obs, noise=False)
+        if task.teacher_obs:  # the teacher labels states as it saw them in training, noise-free
+            groups["teacher"] = self._observe(task.teacher_obs, noise=False)
+        return TensorDict(groups, batch_size=[self.num_envs])
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         self.action = actions.to(torch.float64)
@@ -273,14 +286,23 @@ class LeggedEnv(VecEnv):
         compile_s = getattr(self.backend, "compile_time_s", None)
         if compile_s is not None:  # MJX: the one-off jit compile time, reported in the run's log
             extras["log"]["Perf/mjx_compile_s"] = compile_s
-        return self.get_observations(), reward.float(), done.float(), extras
+        policy = self._observe(self.task_cfg.policy_obs, noise=self.add_noise)
+        if self.history is not None:
+            self.history.push(policy)
+        return self._observations(policy), reward.float(), done.float(), extras
 
     # ----- internals -----
     def _check_obs_terms(self) -> None:
-        for term in self.task_cfg.policy_obs:
-            if term.name not in obs_terms.DEPLOYABLE:
-                raise UserError(f"policy observation '{term.name}' is not deployable on a real robot")
-        for term in self.task_cfg.critic_obs:
+        task = self.task_cfg
+        for term in task.policy_obs:
+            if term.name not in obs_terms.ALL_TERMS:
+                raise UserError(f"unknown observation term '{term.name}'")
+            if term.name not in obs_terms.DEPLOYABLE and not task.privileged_policy:
+                raise UserError(
+                    f"policy observation '{term.name}' is not deployable on a real robot"
+                    " (a teacher task sets task.privileged_policy=true)"
+                )
+        for term in [*task.critic_obs, *task.estimator_obs, *task.teacher_obs]:
             if term.name not in obs_terms.ALL_TERMS:
                 raise UserError(f"unknown observation term '{term.name}'")
 
@@ -370,6 +392,8 @@ class LeggedEnv(VecEnv):
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
         self.action_delay.reset(ids)
         self.pushes.reset(ids)
+        if self.history is not None:
+            self.history.reset(ids)
         self.action[ids] = 0.0
         self.last_action[ids] = 0.0
         self.prev_joint_vel[ids] = 0.0

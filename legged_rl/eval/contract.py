@@ -7,9 +7,11 @@ numpy only: deployments and the evaluator read it without torch.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 
-CONTRACT_VERSION = 2
+CONTRACT_VERSION = 3
+READABLE_VERSIONS = (2, 3)
+"""v2 files lack `estimates`; it defaults to none."""
 KEY_PREFIX = "legged_rl."
 
 
@@ -51,6 +53,12 @@ class Contract:
     """Actuated joints the policy does not command: {names, target_pos, kp, kd, torque_limit}."""
     gait_period_s: float
     """Period of the stride clock the `gait_phase` observation term reads."""
+    estimates: list[dict] = field(default_factory=list)
+    """What the policy's second output, `estimate`, predicts, in order: {name, size, scale} terms of
+    the simulator's state (DreamWaq: base_lin_vel). Empty: the policy has one output. (Since v3.)"""
+    privileged: dict = field(default_factory=dict)
+    """For a teacher whose policy reads privileged terms: {foot_bodies, contact_threshold_n,
+    height_scan_points, height_scan_offset_m}, so an evaluator can compute them. (Since v3.)"""
 
     @property
     def obs_dim(self) -> int:
@@ -73,6 +81,8 @@ class Contract:
         for f in fields(cls):
             key = KEY_PREFIX + f.name
             if key not in meta:
+                if f.default is not MISSING or f.default_factory is not MISSING:
+                    continue  # a field added after v2
                 raise ContractError(f"policy metadata lacks '{key}' (not a legged_rl export?)")
             try:
                 values[f.name] = json.loads(meta[key])
@@ -83,8 +93,8 @@ class Contract:
         return contract
 
     def validate(self) -> None:
-        if self.version != CONTRACT_VERSION:
-            raise ContractError(f"contract version {self.version}; this evaluator reads {CONTRACT_VERSION}")
+        if self.version not in READABLE_VERSIONS:
+            raise ContractError(f"contract version {self.version}; this evaluator reads {READABLE_VERSIONS}")
         n = self.num_actions
         for name in ("default_joint_pos", "action_scale", "kp", "kd", "torque_limit"):
             if len(getattr(self, name)) != n:
@@ -100,3 +110,12 @@ class Contract:
         for term in self.observation:
             if not {"name", "size", "scale", "clip"} <= set(term):
                 raise ContractError(f"observation term {term} lacks name/size/scale/clip")
+        if self.history_length < 1:
+            raise ContractError(f"contract history_length is {self.history_length}; it must be at least 1")
+        for term in self.estimates:
+            if not {"name", "size", "scale"} <= set(term):
+                raise ContractError(f"estimate term {term} lacks name/size/scale")
+
+    @property
+    def estimate_dim(self) -> int:
+        return sum(int(t["size"]) for t in self.estimates)

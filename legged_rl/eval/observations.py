@@ -1,6 +1,7 @@
-"""Numpy twins of the deployable observation terms, for one MuJoCo MjData (no torch).
+"""Numpy twins of the observation terms, for one MuJoCo MjData (no torch).
 
-Same names and meanings as `legged_rl.envs.observations.DEPLOYABLE`; a test holds them equal.
+Same names and meanings as `legged_rl.envs.observations`: every deployable term, and the privileged
+ones a teacher policy reads (so a teacher can be scored in sim2sim too); tests hold them equal.
 """
 
 from __future__ import annotations
@@ -33,6 +34,15 @@ class RobotState:
     time_s: float = 0.0
     """Time since the episode started (the stride clock counts from it)."""
     gait_period_s: float = 1.0
+    # What a privileged (teacher) policy also reads; None for a deployable policy.
+    foot_forces: np.ndarray | None = None
+    """Normal contact force on each foot body, N."""
+    contact_threshold_n: float = 1.0
+    scan_points: np.ndarray | None = None
+    """(P, 2) height-scan points in the base's yaw frame."""
+    scan_offset_m: float = 0.0
+    ground_height: Callable[[np.ndarray], np.ndarray] | None = None
+    """Terrain height at (..., 2) world points."""
 
     @property
     def base_quat(self) -> np.ndarray:
@@ -79,10 +89,43 @@ TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
 }
 
 
+def base_lin_vel(s: RobotState) -> np.ndarray:
+    """Not deployable: the simulator's truth a policy's velocity estimate is scored against."""
+    return rotate_inverse(s.base_quat, s.qvel[s.root_dof : s.root_dof + 3])
+
+
+def foot_contact(s: RobotState) -> np.ndarray:
+    return (s.foot_forces > s.contact_threshold_n).astype(np.float64)
+
+
+def height_scan(s: RobotState) -> np.ndarray:
+    """Base height above the terrain at yaw-aligned points around the base, minus the offset."""
+    w, x, y, z = s.base_quat
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    base = s.qpos[s.root_qpos : s.root_qpos + 3]
+    px, py = s.scan_points[:, 0], s.scan_points[:, 1]
+    world = np.stack([base[0] + cos * px - sin * py, base[1] + sin * px + cos * py], axis=-1)
+    return base[2] - s.ground_height(world) - s.scan_offset_m
+
+
+TRUTH_TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {"base_lin_vel": base_lin_vel}
+"""Simulator state a policy may estimate (the contract's `estimates`)."""
+
+PRIVILEGED_TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
+    "base_lin_vel": base_lin_vel,
+    "foot_contact": foot_contact,
+    "height_scan": height_scan,
+}
+"""Simulator truths a teacher policy reads; the evaluator computes them to score a teacher."""
+
+ALL_TERMS = {**TERMS, **PRIVILEGED_TERMS}
+
+
 def build_observation(terms: list[dict], state: RobotState) -> np.ndarray:
     """Concatenate `clip(raw * scale)` per contract term; float32 like the training env's output."""
     parts = []
     for term in terms:
-        value = np.asarray(TERMS[term["name"]](state), dtype=np.float64)
+        value = np.asarray(ALL_TERMS[term["name"]](state), dtype=np.float64)
         parts.append(np.clip(value * term["scale"], -term["clip"], term["clip"]))
     return np.concatenate(parts).astype(np.float32)

@@ -51,8 +51,15 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
             f"ONNX output has {out_dim} actions; the contract names {contract.num_actions} joints"
         )
     for term in contract.observation:
-        if term["name"] not in eval_obs.TERMS:
+        privileged = term["name"] in eval_obs.PRIVILEGED_TERMS and bool(contract.privileged)
+        if term["name"] not in eval_obs.TERMS and not privileged:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
+    for term in contract.estimates:
+        if term["name"] not in eval_obs.TRUTH_TERMS:
+            raise ContractError(f"estimate term '{term['name']}' is unknown to this evaluator")
+    outputs = session.get_outputs()
+    if contract.estimates and (len(outputs) < 2 or outputs[1].shape[-1] != contract.estimate_dim):
+        raise ContractError(f"the contract promises a second output of {contract.estimate_dim} estimates")
     return session, contract
 
 
@@ -87,12 +94,22 @@ class Sim2Sim:
         self.last_action = np.zeros(c.num_actions)
         self.step_count = 0
         self.input_name = self.session.get_inputs()[0].name
+        frame_dim = c.obs_dim // c.history_length
+        self.history = np.zeros((c.history_length, frame_dim), dtype=np.float32)
+        """The policy's input frames, oldest first; refilled with the first frame after a reset."""
+        self._history_fresh = True
+        self.estimate: np.ndarray | None = None
+        """The policy's last `estimate` output, unscaled (None for a policy without one)."""
+        feet = c.privileged.get("foot_bodies", [])
+        self.foot_body_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, b) for b in feet]
+        if -1 in self.foot_body_ids:
+            raise ModelError(f"{self.model_path} lacks a foot body of {feet}")
         self._check_term_sizes()
 
     def _check_term_sizes(self) -> None:
         state = self.state()
         for term in self.contract.observation:
-            size = np.asarray(eval_obs.TERMS[term["name"]](state)).size
+            size = np.asarray(eval_obs.ALL_TERMS[term["name"]](state)).size
             if size != term["size"]:
                 raise ContractError(
                     f"term '{term['name']}' has size {size} on this model; contract says {term['size']}"
@@ -111,6 +128,8 @@ class Sim2Sim:
         d.ctrl[self.held_map.actuator_ids] = self.held.target_pos
         self.last_action[:] = 0.0
         self.step_count = 0
+        self._history_fresh = True
+        self.estimate = None
         mujoco.mj_forward(m, d)
 
     def state(self) -> eval_obs.RobotState:
@@ -126,13 +145,64 @@ class Sim2Sim:
             last_action=self.last_action,
             time_s=self.step_count * self.contract.control_dt_s,
             gait_period_s=self.contract.gait_period_s,
+            **self._privileged_state(),
         )
 
+    def _privileged_state(self) -> dict:
+        """A teacher's extra inputs: foot contact forces and the ground under the scan points."""
+        p = self.contract.privileged
+        if not p:
+            return {}
+        return {
+            "foot_forces": self.foot_forces(),
+            "contact_threshold_n": p["contact_threshold_n"],
+            "scan_points": np.asarray(p["height_scan_points"]),
+            "scan_offset_m": p["height_scan_offset_m"],
+            "ground_height": self.ground_height,
+        }
+
+    def ground_height(self, xy: np.ndarray) -> np.ndarray:
+        if self.terrain is None:
+            return np.zeros(xy.shape[:-1])
+        return self.terrain.height_at(xy)
+
+    def foot_forces(self) -> np.ndarray:
+        """Normal force of all contacts on each foot body, N."""
+        m, d = self.model, self.data
+        forces = np.zeros(len(self.foot_body_ids))
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            bodies = (m.geom_bodyid[contact.geom1], m.geom_bodyid[contact.geom2])
+            for k, body in enumerate(self.foot_body_ids):
+                if body in bodies:
+                    mujoco.mj_contactForce(m, d, i, wrench)
+                    forces[k] += wrench[0]
+        return forces
+
     def observe(self) -> np.ndarray:
-        return eval_obs.build_observation(self.contract.observation, self.state())
+        """This control step's policy input. Call once per step: it also pushes the new frame into
+        the history (for a policy that reads one)."""
+        frame = eval_obs.build_observation(self.contract.observation, self.state())
+        if self._history_fresh:
+            self.history[:] = frame
+            self._history_fresh = False
+        else:
+            self.history = np.roll(self.history, -1, axis=0)
+            self.history[-1] = frame
+        return self.history.reshape(-1).copy()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.session.run(None, {self.input_name: obs[None]})[0][0].astype(np.float64)
+        outputs = self.session.run(None, {self.input_name: obs[None]})
+        if self.contract.estimates:
+            scales = np.concatenate([np.full(t["size"], t["scale"]) for t in self.contract.estimates])
+            self.estimate = outputs[1][0].astype(np.float64) / scales
+        return outputs[0][0].astype(np.float64)
+
+    def true_estimates(self) -> np.ndarray:
+        """The simulator's values of what the policy estimates (same layout as `estimate`)."""
+        state = self.state()
+        return np.concatenate([eval_obs.TRUTH_TERMS[t["name"]](state) for t in self.contract.estimates])
 
     def step(self, action: np.ndarray) -> None:
         """Apply one action for one control step (decimation physics substeps)."""
@@ -141,6 +211,10 @@ class Sim2Sim:
             mujoco.mj_step(self.model, self.data)
         self.last_action = np.asarray(action, dtype=np.float64).copy()
         self.step_count += 1
+
+    def push(self, velocity_xy: np.ndarray) -> None:
+        """Kick: add a planar velocity (world frame, m/s) to the base."""
+        self.data.qvel[self.root_dof : self.root_dof + 2] += velocity_xy
 
     def base_position(self) -> np.ndarray:
         return self.data.qpos[self.root_qpos : self.root_qpos + 3].copy()
@@ -204,10 +278,15 @@ def evaluate(
         for episode in range(settings.episodes):
             sim.reset()
             lin_sq, yaw_sq, torque_abs, power, steps, fell = [], [], [], [], 0, False
+            estimate_sq, truth_sq = [], []
             for step in range(steps_per_episode):
                 if step % resample_steps == 0:
                     sim.command[:] = sample_command(c, rng, settings.command_ranges)
                 action = sim.act(sim.observe())
+                if sim.estimate is not None:  # scored against the state the policy observed
+                    truth = sim.true_estimates()
+                    estimate_sq.append(float(np.sum((sim.estimate - truth) ** 2)))
+                    truth_sq.append(float(np.sum(truth**2)))
                 sim.step(action)
                 steps += 1
                 global_step += 1
@@ -232,6 +311,7 @@ def evaluate(
                     "yaw_rate_rmse_radps": float(np.sqrt(np.mean(yaw_sq))),
                     "mean_abs_torque_nm": float(np.mean(torque_abs)),
                     "mean_mech_power_w": float(np.mean(power)),
+                    **estimate_errors(estimate_sq, truth_sq),
                 }
             )
     os.replace(_tmp(mcap_path), mcap_path)
@@ -239,6 +319,17 @@ def evaluate(
     report = _summarise(episodes, policy_path, sim.model_path, settings, mcap_path, video_path, video)
     write_report(report, out_dir)
     return report
+
+
+def estimate_errors(estimate_sq: list[float], truth_sq: list[float]) -> dict[str, float]:
+    """RMSE of the policy's estimate against the simulator, and of a predictor that always says zero
+    (the bar an estimator must clear); empty for a policy without an estimate."""
+    if not estimate_sq:
+        return {}
+    return {
+        "estimate_rmse": float(np.sqrt(np.mean(estimate_sq))),
+        "estimate_zero_predictor_rmse": float(np.sqrt(np.mean(truth_sq))),
+    }
 
 
 def write_report(report: dict, out_dir: Path, name: str = "report.json") -> None:
@@ -265,6 +356,7 @@ def _summarise(episodes, policy_path, model_path, settings, mcap_path, video_pat
         "yaw_rate_rmse_radps": mean("yaw_rate_rmse_radps"),
         "mean_abs_torque_nm": mean("mean_abs_torque_nm"),
         "mean_mech_power_w": mean("mean_mech_power_w"),
+        **{k: mean(k) for k in ("estimate_rmse", "estimate_zero_predictor_rmse") if k in episodes[0]},
         "per_episode": episodes,
         "rollout_mcap": str(mcap_path),
         "video": str(video_path) if video_path else None,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from legged_rl.eval.sim2sim import Sim2Sim, write_report
+from legged_rl.eval.sim2sim import Sim2Sim, estimate_errors, write_report
 from legged_rl.terrain import TerrainConfig, TerrainGrid
 
 
@@ -31,6 +31,10 @@ class TrackSettings:
     heading_gain: float = 1.0
     """Yaw-rate command per radian of heading error (clipped to +-1 rad/s)."""
     seed: int = 0
+    push_interval_s: float = 0.0
+    """Seconds between base-velocity kicks; 0 turns them off."""
+    push_speed_mps: float = 0.5
+    """Size of each kick: this planar speed added to the base, in a seeded random direction."""
 
 
 def physical_difficulty(cfg: TerrainConfig, kind: str, difficulty: float) -> dict[str, float]:
@@ -58,13 +62,27 @@ def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSetti
     grid = TerrainGrid.track(cfg, kind, num_tiles=settings.num_tiles)
     sim = Sim2Sim(policy, model, terrain=grid)
     sim.reset()
+    rng = np.random.default_rng(settings.seed)
+    dt = sim.contract.control_dt_s
+    push_every = int(round(settings.push_interval_s / dt)) if settings.push_interval_s > 0 else 0
     end_x = float(grid.tile_bounds_x[-1])
-    max_steps = int(round(2.0 * (end_x / settings.speed_mps) / sim.contract.control_dt_s))
+    max_steps = int(round(2.0 * (end_x / settings.speed_mps) / dt))
     outcome = "timeout"
-    for _ in range(max_steps):
+    lin_sq, estimate_sq, truth_sq, pushes = [], [], [], 0
+    for step in range(1, max_steps + 1):
         yaw = sim.heading()
         sim.command[:] = [settings.speed_mps, 0.0, np.clip(-settings.heading_gain * yaw, -1.0, 1.0)]
-        sim.step(sim.act(sim.observe()))
+        action = sim.act(sim.observe())
+        if sim.estimate is not None:
+            truth = sim.true_estimates()
+            estimate_sq.append(float(np.sum((sim.estimate - truth) ** 2)))
+            truth_sq.append(float(np.sum(truth**2)))
+        sim.step(action)
+        lin_sq.append(float(np.sum((sim.base_velocity()[0] - sim.command[:2]) ** 2)))
+        if push_every and step % push_every == 0:
+            angle = rng.uniform(-np.pi, np.pi)
+            sim.push(settings.push_speed_mps * np.array([np.cos(angle), np.sin(angle)]))
+            pushes += 1
         if sim.fallen():
             outcome = "fell"
             break
@@ -79,6 +97,9 @@ def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSetti
         "distance_m": x,
         "difficulty_passed": None if np.isnan(passed) else passed,
         "passed_means": {} if np.isnan(passed) else physical_difficulty(cfg, kind, passed),
+        "lin_vel_rmse_mps": float(np.sqrt(np.mean(lin_sq))),
+        "pushes": pushes,
+        **estimate_errors(estimate_sq, truth_sq),
     }
 
 

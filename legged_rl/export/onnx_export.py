@@ -18,13 +18,14 @@ import onnx
 import onnxruntime as ort
 import torch
 from rsl_rl.models import MLPModel
+from rsl_rl.utils import resolve_callable
 
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.eval.contract import CONTRACT_VERSION, Contract
-from legged_rl.train import latest_checkpoint, load_run_config, make_env, rsl_rl_config
+from legged_rl.train import actor_config, latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
 
@@ -57,7 +58,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         sim_dt_s=robot.sim_dt_s,
         integrator=robot.integrator,
         observation=observation,
-        history_length=1,
+        history_length=task.history_length,
         command_ranges={
             "lin_vel_x": list(task.commands.lin_vel_x),
             "lin_vel_y": list(task.commands.lin_vel_y),
@@ -70,16 +71,36 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         max_tilt_rad=robot.max_tilt_rad,
         held_joints=asdict(env.held),
         gait_period_s=task.gait_period_s,
+        estimates=[
+            {"name": t.name, "size": int(obs_terms.ALL_TERMS[t.name](env).shape[-1]), "scale": t.scale}
+            for t in task.estimator_obs
+        ]
+        if cfg.algo.name == "dreamwaq"
+        else [],
+        privileged=privileged_info(cfg, env) if task.privileged_policy else {},
     )
 
 
+def privileged_info(cfg: TrainConfig, env: LeggedEnv) -> dict:
+    """What an evaluator needs to compute a teacher's privileged terms itself."""
+    return {
+        "foot_bodies": list(cfg.robot.foot_bodies),
+        "contact_threshold_n": cfg.robot.contact_threshold_n,
+        "height_scan_points": env.height_scan_points.tolist(),
+        "height_scan_offset_m": cfg.task.height_scan.offset_m,
+    }
+
+
 def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
-    actor_cfg = dict(rsl_rl_config(cfg)["actor"])
-    actor_cfg.pop("class_name")
-    actor = MLPModel(env.get_observations(), {"actor": ["policy"]}, "actor", env.num_actions, **actor_cfg)
+    """The deployed network of a run (PPO's or DreamWaq's actor, or a distilled student)."""
+    role = "student" if cfg.algo.name == "distillation" else "actor"
+    actor_cfg = actor_config(cfg)
+    actor_class = resolve_callable(actor_cfg.pop("class_name"))
+    groups = {role: [policy_group(cfg)]}
+    actor = actor_class(env.get_observations(), groups, role, env.num_actions, **actor_cfg)
     try:
         state = torch.load(checkpoint, weights_only=False, map_location="cpu")
-        actor.load_state_dict(state["actor_state_dict"])
+        actor.load_state_dict(state[f"{role}_state_dict"])
     except Exception as err:
         raise UserError(
             f"checkpoint {checkpoint} is corrupt or does not fit the run's config: {one_line(err)}"
@@ -101,6 +122,10 @@ def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None =
 
 def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
     graph = actor.as_onnx(verbose=False).eval()
+    output_names = list(getattr(graph, "output_names", ["actions"]))
+    expected = ["actions", "estimate"] if contract.estimates else ["actions"]
+    if output_names != expected:
+        raise RuntimeError(f"policy graph outputs {output_names}; the contract promises {expected}")
     obs_dim = contract.obs_dim
     tmp = out.with_name(f".{out.name}.tmp")
     batch = torch.export.Dim("batch")
@@ -114,7 +139,7 @@ def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
             (torch.zeros(1, obs_dim),),
             str(tmp),
             input_names=["obs"],
-            output_names=["actions"],
+            output_names=output_names,
             dynamic_shapes={"x": {0: batch}},
             external_data=False,
             dynamo=True,
@@ -134,13 +159,20 @@ def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
 
 
 def parity_error(graph: torch.nn.Module, onnx_path: Path, obs_dim: int, n: int = 256, seed: int = 0) -> float:
-    """Max |onnxruntime - torch| over random observations (wider than the training range)."""
+    """Max |onnxruntime - torch| over every output, on random observations (wider than the
+    training range), relative to the output's size where it exceeds 1: far outside the training
+    range (a flat-ground height scan has a tiny std) outputs grow, and float32 rounding with them."""
     x = np.random.default_rng(seed).normal(scale=3.0, size=(n, obs_dim)).astype(np.float32)
     session = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
-    ort_out = session.run(None, {session.get_inputs()[0].name: x})[0]
+    ort_outs = session.run(None, {session.get_inputs()[0].name: x})
     with torch.no_grad():
-        torch_out = graph(torch.from_numpy(x)).numpy()
-    return float(np.abs(ort_out - torch_out).max())
+        torch_outs = graph(torch.from_numpy(x))
+    if isinstance(torch_outs, torch.Tensor):
+        torch_outs = (torch_outs,)
+    return max(
+        float(np.abs(o - t.numpy()).max() / max(1.0, np.abs(t.numpy()).max()))
+        for o, t in zip(ort_outs, torch_outs, strict=True)
+    )
 
 
 def read_metadata(onnx_path: Path) -> dict[str, str]:

@@ -1,0 +1,1 @@
+"""Learning rules rsl-rl-lib lacks, written as extensions of its algorithms."""
