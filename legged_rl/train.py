@@ -309,6 +309,8 @@ def _train(cfg: TrainConfig, info: DistInfo) -> Path:
         if not cfg.teacher_run:
             raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
         teacher = load_run_config(Path(cfg.teacher_run))
+        if teacher.algo.name != "ppo" or teacher.task.history_length != 1:
+            raise UserError(f"teacher run {cfg.teacher_run} is not a one-frame PPO run (a teacher task)")
         # The student's envs compute the teacher's own observation terms for it to label with.
         cfg = dataclasses.replace(
             cfg, task=dataclasses.replace(cfg.task, teacher_obs=teacher.task.policy_obs)

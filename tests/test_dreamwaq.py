@@ -60,18 +60,23 @@ def test_estimator_shapes():
     assert actor(obs, stochastic_output=True).shape == (7, env.num_actions)
 
 
-def test_policy_reads_the_estimate_detached_and_eval_uses_the_latent_mean():
+def test_policy_reads_the_estimate_detached_and_the_latent_mean():
     cfg = small_config(*DREAMWAQ)
     env = make_env(cfg, num_envs=4)
     obs = env.get_observations()
-    actor = _actor(cfg, env)
+    actor = _actor(cfg, env).train()
     actor(obs).sum().backward()
     assert all(p.grad is None for p in actor.encoder.parameters()), "PPO must not train the encoder"
-    actor.eval()
-    assert torch.equal(actor.get_latent(obs), actor.get_latent(obs))
-    actor.train()
+    # The same input at rollout and at update time, so PPO's ratio measures only policy change.
+    estimate, mean, _ = actor.encode(obs)
+    frame = actor.frame_dim
+    latent = actor.get_latent(obs)
+    assert torch.equal(latent, actor.get_latent(obs))
+    assert torch.equal(latent[:, frame:], torch.cat([estimate, mean], dim=-1))
     torch.manual_seed(0)
-    assert not torch.equal(actor.get_latent(obs), actor.get_latent(obs)), "training samples z"
+    a = estimator_losses(actor, obs, obs["policy"], torch.ones(4, dtype=torch.bool))["reconstruction"]
+    b = estimator_losses(actor, obs, obs["policy"], torch.ones(4, dtype=torch.bool))["reconstruction"]
+    assert a != b, "the VAE loss samples z (reparameterised)"
 
 
 def test_kl_term_matches_hand_numbers_and_torch():

@@ -6,7 +6,9 @@ the policy observation and outputs an explicit estimate v̂ (base linear velocit
 reconstructs o_{t+1} from [z, v̂] (that loss lives in `legged_rl.algos.dreamwaq`).
 
 The estimates enter the policy detached: the encoder learns only from its own loss, PPO only moves
-the policy head. Rollouts in train mode feed a sampled z; eval mode and the export use its mean.
+the policy head. The policy reads the latent's mean, not a sample: PPO recomputes log-probabilities
+at update time, and a z drawn afresh there would make the importance ratio noise rather than a
+policy change. Sampling (the reparameterisation) lives in the VAE loss, where the decoder reads it.
 """
 
 from __future__ import annotations
@@ -76,10 +78,9 @@ class DreamWaqActor(MLPModel):
         self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state: HiddenState = None
     ) -> torch.Tensor:
         history = super().get_latent(obs, masks, hidden_state)  # normalised
-        estimate, mean, log_var = self._encode(history)
-        latent = mean + torch.randn_like(mean) * torch.exp(0.5 * log_var) if self.training else mean
+        estimate, mean, _ = self._encode(history)
         current = history[:, -self.frame_dim :]
-        return torch.cat([current, estimate.detach(), latent.detach()], dim=-1)
+        return torch.cat([current, estimate.detach(), mean.detach()], dim=-1)
 
     def as_onnx(self, verbose: bool) -> nn.Module:
         return _OnnxDreamWaq(self)

@@ -1,0 +1,107 @@
+"""Blind robust walking, compared: each policy walks the same seeded rough-terrain tracks (bumps,
+slopes, stairs up and down) with base-velocity kicks, in the sim2sim evaluator on the target model.
+
+    python scripts/compare_blind.py ppo=runs/a/policy.onnx dreamwaq=runs/b/policy.onnx ... \
+        --model assets/robots/quadruped/quadruped_hw.xml --seeds 3 --out docs/blind_comparison
+
+Per policy: fall rate over all walks, the furthest difficulty passed per terrain type (mean over
+seeds; a walk that passed no tile counts 0), linear-velocity tracking RMSE, and where the policy
+estimates its base velocity (DreamWaq) that estimate's RMSE against the simulator, next to the RMSE
+of always guessing zero. Writes <out>.json and <out>.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from legged_rl.eval.sim2sim import load_policy
+from legged_rl.eval.track import TrackSettings, walk_track
+from legged_rl.sim.model import resolve_asset
+
+TYPES = ["rough", "slope_up", "slope_down", "stairs_up", "stairs_down"]
+
+
+def compare(policies: dict[str, Path], model: Path | None, seeds: int, settings: TrackSettings) -> dict:
+    results = {}
+    for name, policy in policies.items():
+        target = model or resolve_asset(load_policy(policy)[1].target_model)
+        walks = []
+        for seed in range(seeds):
+            per_seed = TrackSettings(**{**settings.__dict__, "seed": seed})
+            walks += [walk_track(policy, target, kind, per_seed) for kind in settings.types]
+        results[name] = summarise(walks, settings.types)
+        results[name]["policy"] = str(policy)
+        print(name, json.dumps({k: v for k, v in results[name].items() if k != "walks"}))
+    return results
+
+
+def summarise(walks: list[dict], types: list[str]) -> dict:
+    def mean(values: list[float]) -> float | None:
+        return float(np.mean(values)) if values else None
+
+    estimates = [w["estimate_rmse"] for w in walks if "estimate_rmse" in w]
+    return {
+        "fall_rate": mean([w["outcome"] == "fell" for w in walks]),
+        "difficulty_passed": {
+            kind: mean([w["difficulty_passed"] or 0.0 for w in walks if w["terrain"] == kind])
+            for kind in types
+        },
+        "lin_vel_rmse_mps": mean([w["lin_vel_rmse_mps"] for w in walks]),
+        "estimate_rmse_mps": mean(estimates),
+        "estimate_zero_predictor_rmse_mps": mean(
+            [w["estimate_zero_predictor_rmse"] for w in walks if "estimate_zero_predictor_rmse" in w]
+        ),
+        "walks": walks,
+    }
+
+
+def markdown(results: dict, types: list[str]) -> str:
+    head = ["policy", "fall rate", *[f"{t} passed" for t in types], "lin RMSE m/s", "v̂ RMSE m/s (zero guess)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, r in results.items():
+        est = "—"
+        if r["estimate_rmse_mps"] is not None:
+            est = f"{r['estimate_rmse_mps']:.3f} ({r['estimate_zero_predictor_rmse_mps']:.3f})"
+        cells = [
+            name,
+            f"{r['fall_rate']:.2f}",
+            *[f"{r['difficulty_passed'][t]:.2f}" for t in types],
+            f"{r['lin_vel_rmse_mps']:.3f}",
+            est,
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("policies", nargs="+", help="name=path/to/policy.onnx")
+    parser.add_argument("--model", help="target MJCF (default: each policy's own target model)")
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--push-interval", type=float, default=3.0, help="seconds between kicks")
+    parser.add_argument("--push-speed", type=float, default=0.5, help="m/s per kick")
+    parser.add_argument("--speed", type=float, default=0.5, help="forward command, m/s")
+    parser.add_argument("--out", default="blind_comparison", help="output path without suffix")
+    args = parser.parse_args()
+    policies = dict(p.split("=", 1) for p in args.policies)
+    settings = TrackSettings(
+        types=TYPES, speed_mps=args.speed, push_interval_s=args.push_interval, push_speed_mps=args.push_speed
+    )
+    model = resolve_asset(args.model) if args.model else None
+    results = compare({k: Path(v) for k, v in policies.items()}, model, args.seeds, settings)
+    out = Path(args.out)
+    out.with_suffix(".json").write_text(
+        json.dumps({"settings": settings.__dict__, "results": results}, indent=1)
+    )
+    out.with_suffix(".md").write_text(markdown(results, TYPES))
+    print(markdown(results, TYPES))
+
+
+if __name__ == "__main__":
+    main()
