@@ -79,6 +79,10 @@ class RobotConfig:
     lock_held_joints: bool = False
     """Weld the actuated joints outside joint_names at their home pose in training (fewer dofs,
     faster physics). The contract still lists them as held, so a sim2sim target holds them by PD."""
+    held_joint_kp: float = 0.0
+    """PD gain for every held joint, in training (unless locked) and in the contract; 0 keeps the
+    scene's own servos. A policy trained with them locked needs them held stiffly."""
+    held_joint_kd: float = 0.0
     min_base_height_m: float = MISSING
     """A base below this height counts as a fall."""
     max_tilt_rad: float = 1.0

@@ -21,6 +21,11 @@ undesired_contact_bodies: []
 # Train with the held joints welded at "home": 18 dofs instead of 35, 1.7x the env steps/s at 512
 # envs. The contract still lists them as held, and the evaluator holds them by PD on Menagerie's G1.
 lock_held_joints: true
+# A policy trained against a welded upper body falls within 3 s when the evaluator holds it with
+# the scene's soft servos (kp 75, wrists 2), and walks when it holds it stiffly (measured on a
+# 350-iteration checkpoint). kp 500 is what Menagerie's G1 file gives its actuators; kd 10 is ours.
+held_joint_kp: 500.0
+held_joint_kd: 10.0
 # mjlab's G1 recipe steps 5 ms x 4 (50 Hz policy). With the implicit-in-velocity integrator that
 # is stable here (the scene's explicit Euler needs 2 ms) and halves the physics cost.
 integrator: implicitfast

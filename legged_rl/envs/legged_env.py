@@ -8,6 +8,7 @@ touches a backend, only the batched torch tensors below.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -406,19 +407,22 @@ def prepare_robot_model(
     robot: RobotConfig, sensors: list[SensorRequest], edit: Callable[[mujoco.MjSpec], None] | None = None
 ) -> tuple[mujoco.MjModel, JointMap, HeldJoints]:
     """`prepare_model` with a robot config's MJCF, joints, PD law, timestep and integrator, and the
-    joints it holds. With `robot.lock_held_joints` those are welded at their targets instead (they
-    are still returned: the contract asks a sim2sim target to hold them by PD)."""
+    joints it holds: at their home pose, by the scene's own servos or `robot.held_joint_kp/kd`.
+    With `robot.lock_held_joints` they are welded there instead (and still returned: the contract
+    asks a sim2sim target to hold them by PD)."""
     mjcf = resolve_asset(robot.mjcf)
+    scene = build_model(mjcf)
+    held = held_joints(scene, robot.joint_names)
+    if robot.held_joint_kp > 0:
+        n = len(held.names)
+        held = replace(held, kp=[robot.held_joint_kp] * n, kd=[robot.held_joint_kd] * n)
     build_edit = edit
-    held = None
     if robot.lock_held_joints:
-        unlocked = build_model(mjcf)
-        held = held_joints(unlocked, robot.joint_names)
 
         def build_edit(spec: mujoco.MjSpec) -> None:
             if edit is not None:
                 edit(spec)
-            lock_joints(spec, unlocked, held)
+            lock_joints(spec, scene, held)
 
     model, joints = prepare_model(
         mjcf,
@@ -429,9 +433,10 @@ def prepare_robot_model(
         robot.sim_dt_s,
         sensors,
         edit=build_edit,
+        held=held if robot.held_joint_kp > 0 and not robot.lock_held_joints else None,
         integrator=robot.integrator,
     )
-    return model, joints, held or held_joints(model, robot.joint_names)
+    return model, joints, held
 
 
 def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:
