@@ -4,7 +4,9 @@ defaults:
 # Joystick walking for the G1 with the policy on the 12 leg joints (waist and arms held). A humanoid
 # recipe after unitree_rl_gym's public G1 config: a 0.8 s stride clock in the observation, a
 # contact-schedule reward, swing-foot height, base height, hip roll/yaw posture, and a small alive
-# bonus; randomised friction, payload and motor strength so it survives Menagerie's full G1.
+# bonus; randomised friction, payload, motor strength, joint damping and armature so it survives
+# Menagerie's full G1. Action rate -0.05 (unitree_rl_gym's -0.01 left a policy whose targets jump
+# by 0.1 rad per step; mjlab uses -0.1).
 name: velocity_flat_g1_legs
 description: Unitree G1, policy on the 12 leg joints, walks to vx, vy and yaw-rate commands on flat ground
 entry_point: tasks.locomotion.velocity:VelocityTask
@@ -44,7 +46,7 @@ rewards:
   flat_orientation: -1.0
   base_height: -10.0
   joint_acc: -2.5e-7
-  action_rate: -0.01
+  action_rate: -0.05
   joint_limits: -5.0
   alive: 0.15
   joint_deviation: -1.0
@@ -61,6 +63,11 @@ randomization:
   friction: [0.3, 1.2]
   added_base_mass_kg: [-1.0, 3.0]
   kp_scale: [0.9, 1.1]
+  # The training scene gives the legs passive damping 2 (1 and 0.2 at the ankles) and armature
+  # 0.007-0.025; Menagerie's G1 has no passive damping and armature 0.01. A policy trained on the
+  # scene's values alone chatters at 25 Hz there (hip pitch targets alternating by ~2 per step).
+  joint_damping_scale: [0.0, 1.5]
+  armature_scale: [0.4, 1.5]
   action_latency_steps: [0, 1]
   push_interval_s: 10.0
   push_vel_xy_mps: 0.5
