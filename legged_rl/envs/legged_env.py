@@ -411,8 +411,10 @@ def prepare_robot_model(
     With `robot.lock_held_joints` they are welded there instead (and still returned: the contract
     asks a sim2sim target to hold them by PD)."""
     mjcf = resolve_asset(robot.mjcf)
-    scene = build_model(mjcf)
-    held = held_joints(scene, robot.joint_names)
+    custom = robot.lock_held_joints or robot.held_joint_kp > 0
+    # The scene as its file has it (held targets, qpos addresses): only compiled when needed.
+    scene = build_model(mjcf) if custom else None
+    held = held_joints(scene, robot.joint_names) if scene is not None else None
     if robot.held_joint_kp > 0:
         n = len(held.names)
         held = replace(held, kp=[robot.held_joint_kp] * n, kd=[robot.held_joint_kd] * n)
@@ -436,7 +438,7 @@ def prepare_robot_model(
         held=held if robot.held_joint_kp > 0 and not robot.lock_held_joints else None,
         integrator=robot.integrator,
     )
-    return model, joints, held
+    return model, joints, held or held_joints(model, robot.joint_names)
 
 
 def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:

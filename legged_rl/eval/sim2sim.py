@@ -100,6 +100,7 @@ class Sim2Sim:
         self._history_fresh = True
         self.estimate: np.ndarray | None = None
         """The policy's last `estimate` output, unscaled (None for a policy without one)."""
+        self._estimate_scale = np.concatenate([np.full(t["size"], t["scale"]) for t in c.estimates] or [[]])
         feet = c.privileged.get("foot_bodies", [])
         self.foot_body_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, b) for b in feet]
         if -1 in self.foot_body_ids:
@@ -195,8 +196,7 @@ class Sim2Sim:
     def act(self, obs: np.ndarray) -> np.ndarray:
         outputs = self.session.run(None, {self.input_name: obs[None]})
         if self.contract.estimates:
-            scales = np.concatenate([np.full(t["size"], t["scale"]) for t in self.contract.estimates])
-            self.estimate = outputs[1][0].astype(np.float64) / scales
+            self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
         return outputs[0][0].astype(np.float64)
 
     def true_estimates(self) -> np.ndarray:
