@@ -111,13 +111,31 @@ def _cmd_list(args: argparse.Namespace) -> None:
 
 
 def _cmd_plot(args: argparse.Namespace) -> None:
-    from legged_rl.logging.plot import find_run_mcap, plot_run
+    from legged_rl.compose import UserError
+    from legged_rl.logging.plot import find_run_mcap, plot_runs
 
-    run = Path(args.run)
-    mcap = find_run_mcap(run)
-    out = Path(args.out) if args.out else mcap.parent / "plots"
-    for path in plot_run(run, out):
+    runs = dict(_labelled_run(arg) for arg in args.run)
+    if len(runs) < len(args.run):
+        raise UserError(f"two runs share a label: {args.run}; name them LABEL=PATH")
+    if len(runs) > 1 and not args.out:
+        raise UserError("several runs need --out (where the comparison plots go)")
+    first = next(iter(runs.values()))
+    out = Path(args.out) if args.out else find_run_mcap(first).parent / "plots"
+    try:
+        paths = plot_runs(runs if len(runs) > 1 else {"": first}, out, args.tags)
+    except ValueError as err:  # an unknown --tags name
+        raise UserError(str(err)) from None
+    for path in paths:
         print(path)
+
+
+def _labelled_run(arg: str) -> tuple[str, Path]:
+    """``LABEL=PATH`` or a bare path, labelled by its folder name (a run file by its parent's)."""
+    label, sep, path = arg.partition("=")
+    if sep:
+        return label, Path(path)
+    run = Path(arg)
+    return (run.name if run.is_dir() else run.parent.name), run
 
 
 def _cmd_bench(args: argparse.Namespace) -> None:
@@ -169,9 +187,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="list every task")
     p.set_defaults(func=_cmd_list)
 
-    p = sub.add_parser("plot", help="write PNG learning curves of a run")
-    p.add_argument("run", help="run folder or .mcap file")
-    p.add_argument("--out", help="output folder (default RUN/plots)")
+    p = sub.add_parser("plot", help="write PNG learning curves of a run, or of several runs overlaid")
+    p.add_argument(
+        "run", nargs="+", help="run folder or .mcap file; several overlay, LABEL=PATH names a line"
+    )
+    p.add_argument("--tags", nargs="+", help="only these tags (e.g. Train/mean_reward)")
+    p.add_argument("--out", help="output folder (default RUN/plots; required for several runs)")
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("bench", help="throughput table: raw physics, native env, MJX env, PPO")

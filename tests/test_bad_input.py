@@ -298,6 +298,26 @@ def test_plot_missing_run(tmp_path: Path) -> None:
     assert not run.exists()
 
 
+def _logged_run(run: Path) -> Path:
+    from legged_rl.logging.rsl_writer import McapLogWriter
+
+    writer = McapLogWriter(run)
+    writer.add_scalar("Train/mean_reward", 1.0, 0)
+    writer.stop()
+    return run
+
+
+def test_plot_several_runs_need_out_and_known_tags(tmp_path: Path) -> None:
+    a, b = _logged_run(tmp_path / "a"), _logged_run(tmp_path / "b")
+    assert_one_line_error(run_cli("plot", a, b, cwd=tmp_path), "plot", "--out")
+    result = run_cli("plot", a, "--tags", "Train/nope", cwd=tmp_path)
+    assert_one_line_error(result, "plot", "Train/nope", "Train/mean_reward")
+    other_a = _logged_run(tmp_path / "c" / "a")  # another run folder also named "a"
+    result = run_cli("plot", a, f"x={b}", other_a, "--out", tmp_path / "p", cwd=tmp_path)
+    assert_one_line_error(result, "plot", "share a label")
+    assert not (tmp_path / "p").exists()
+
+
 # ----- in process: an exploded simulation is reset and counted, not fatal -----
 
 

@@ -23,7 +23,7 @@ from legged_rl.logging.mcap_log import (
     read_topic,
     to_jsonable,
 )
-from legged_rl.logging.plot import find_run_mcap, plot_run
+from legged_rl.logging.plot import _group_figure, find_run_mcap, load_run_curves, plot_run, plot_runs
 from legged_rl.logging.progress import ProgressBar
 from legged_rl.logging.rsl_writer import McapLogWriter
 
@@ -264,6 +264,34 @@ def test_plot_run_tag_filter_and_run_folder(tmp_path: Path) -> None:
     assert paths[0].read_bytes().startswith(PNG_MAGIC)
     with pytest.raises(ValueError, match="Loss/nope"):
         plot_run(tmp_path / "run", tmp_path / "plots", tags=["Loss/nope"])
+
+
+def test_plot_runs_overlays_one_labelled_line_per_run(tmp_path: Path) -> None:
+    _write_run(tmp_path / "a")
+    writer = McapLogWriter(tmp_path / "b")  # a second run logging one shared tag and one of its own
+    for it in range(10):
+        writer.add_scalar("Train/mean_reward", -it, it)
+        writer.add_scalar("Loss/estimator_kl", it, it)
+    writer.stop()
+    runs = {"ppo": tmp_path / "a", "dreamwaq": tmp_path / "b"}
+    paths = plot_runs(runs, tmp_path / "plots", tags=["Train/mean_reward", "Loss/estimator_kl"])
+    assert [p.name for p in paths] == ["Train.png", "Loss.png"]
+    assert all(p.read_bytes().startswith(PNG_MAGIC) for p in paths)
+
+    curves = {label: load_run_curves(path) for label, path in runs.items()}
+    series = {label: c["Train/mean_reward"] for label, c in curves.items()}
+    ax = _group_figure("Train", {"Train/mean_reward": series}).axes[0]
+    assert [line.get_label() for line in ax.get_lines()] == ["ppo", "dreamwaq"]
+    assert list(ax.get_lines()[1].get_ydata()) == [-it for it in range(10)]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["ppo", "dreamwaq"]
+    with pytest.raises(ValueError, match="Loss/nope"):
+        plot_runs(runs, tmp_path / "plots", tags=["Loss/nope"])
+
+
+def test_plot_single_run_has_no_legend(tmp_path: Path) -> None:
+    curves = load_run_curves(_write_run(tmp_path / "run"))
+    ax = _group_figure("Loss", {"Loss/surrogate": {"": curves["Loss/surrogate"]}}).axes[0]
+    assert len(ax.get_lines()) == 1 and ax.get_legend() is None
 
 
 def test_find_run_mcap(tmp_path: Path) -> None:

@@ -1,4 +1,7 @@
-"""PNG plots of a run's scalar curves, one image per tag group ("Train", "Loss", ...)."""
+"""PNG plots of a run's scalar curves, one image per tag group ("Train", "Loss", ...).
+
+Several runs plot onto the same axes, one labelled line per run, to compare trainings.
+"""
 
 from __future__ import annotations
 
@@ -43,6 +46,13 @@ def tag_group(tag: str) -> str:
     return head if sep and head else MISC_GROUP
 
 
+def load_run_curves(run: str | os.PathLike[str]) -> dict[str, list[tuple[int, float]]]:
+    """Every scalar curve of a run folder (all its segments, one per resume) or of one .mcap file."""
+    path = Path(run)
+    curves = read_run_scalars(run_segments(path)) if path.is_dir() else {}
+    return curves or read_scalars(find_run_mcap(run))
+
+
 def plot_run(
     mcap_path: str | os.PathLike[str], out_dir: str | os.PathLike[str], tags: list[str] | None = None
 ) -> list[Path]:
@@ -50,27 +60,41 @@ def plot_run(
 
     ``tags`` restricts the plot to those exact tags; an unknown tag raises ``ValueError``.
     """
-    path = Path(mcap_path)
-    # A run folder plots all its segments (one per resume) as one curve per tag.
-    curves = read_run_scalars(run_segments(path)) if path.is_dir() else {}
-    curves = curves or read_scalars(find_run_mcap(mcap_path))
-    selected = _select_tags(curves, tags)
+    return plot_runs({"": mcap_path}, out_dir, tags)
+
+
+def plot_runs(
+    runs: dict[str, str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    tags: list[str] | None = None,
+) -> list[Path]:
+    """Like ``plot_run`` for several runs at once: each tag's axes carry one line per run, labelled
+    with the run's key. A tag that only some runs log is drawn for those; ``tags`` names that no run
+    logs raise ``ValueError``.
+    """
+    per_run = {label: load_run_curves(path) for label, path in runs.items()}
+    available = list(dict.fromkeys(tag for curves in per_run.values() for tag in curves))
+    selected = _select_tags(available, tags)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for group, group_tags in _group_tags(selected).items():
+        series = {
+            tag: {label: curves[tag] for label, curves in per_run.items() if tag in curves}
+            for tag in group_tags
+        }
         path = out / f"{_safe_filename(group)}.png"
-        _save_atomic(_group_figure(group, {tag: curves[tag] for tag in group_tags}), path)
+        _save_atomic(_group_figure(group, series), path)
         written.append(path)
     return written
 
 
-def _select_tags(curves: dict[str, list[tuple[int, float]]], tags: list[str] | None) -> list[str]:
+def _select_tags(available: list[str], tags: list[str] | None) -> list[str]:
     if tags is None:
-        return list(curves)
-    missing = [tag for tag in tags if tag not in curves]
+        return available
+    missing = [tag for tag in tags if tag not in available]
     if missing:
-        raise ValueError(f"tags not in the log: {missing}; available: {sorted(curves)}")
+        raise ValueError(f"tags not in the log: {missing}; available: {sorted(available)}")
     return list(dict.fromkeys(tags))
 
 
@@ -85,7 +109,7 @@ def _safe_filename(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]", "_", name).strip(".") or "group"
 
 
-def _group_figure(group: str, curves: dict[str, list[tuple[int, float]]]) -> Figure:
+def _group_figure(group: str, curves: dict[str, dict[str, list[tuple[int, float]]]]) -> Figure:
     # Figure + Agg canvas directly: no pyplot, so the process-wide backend (and anyone's GUI) is untouched.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -96,20 +120,23 @@ def _group_figure(group: str, curves: dict[str, list[tuple[int, float]]]) -> Fig
     FigureCanvasAgg(fig)
     fig.suptitle(group)
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
-    for ax, (tag, points) in zip(axes, curves.items(), strict=False):
-        _draw_curve(ax, tag, points)
+    for ax, (tag, series) in zip(axes, curves.items(), strict=False):
+        _draw_curves(ax, tag, series)
     for ax in axes[len(curves) :]:
         ax.set_visible(False)
     return fig
 
 
-def _draw_curve(ax: Axes, tag: str, points: list[tuple[int, float]]) -> None:
-    steps = [step for step, _ in points]
-    values = [value for _, value in points]
-    # A lone point draws no line; give short curves markers so they are visible.
+def _draw_curves(ax: Axes, tag: str, series: dict[str, list[tuple[int, float]]]) -> None:
     from matplotlib.ticker import MaxNLocator
 
-    ax.plot(steps, values, linewidth=1.0, marker="." if len(points) < 20 else None)
+    for label, points in series.items():
+        steps = [step for step, _ in points]
+        values = [value for _, value in points]
+        # A lone point draws no line; give short curves markers so they are visible.
+        ax.plot(steps, values, linewidth=1.0, marker="." if len(points) < 20 else None, label=label or None)
+    if any(series):  # labelled runs (a comparison) get a legend; a single unlabelled run needs none
+        ax.legend(fontsize=6)
     _, _, name = tag.partition("/")
     ax.set_title(name or tag, fontsize=9)
     # rsl-rl logs ".../time" tags against elapsed seconds instead of the iteration.
