@@ -53,6 +53,26 @@ def test_robots_spawn_on_their_tiles_and_stand_on_the_height_field(backend: str)
     np.testing.assert_allclose(scan[:, nearest], expected, atol=1e-9)
 
 
+def test_a_robot_standing_in_a_pit_has_not_fallen() -> None:
+    # Stairs-down tiles put their floor below z = 0: the fall check and the base-height terms must
+    # measure from the ground under the base, or every robot spawned there "falls" at once.
+    cfg = small_config(
+        "task=velocity_rough_quadruped",
+        "task.randomization.push_interval_s=0",
+        *SMALL_GRID,
+        "terrain.proportions={flat:0,rough:0,slope_up:0,slope_down:0,stairs_up:0,stairs_down:1,blocks:0}",
+        "terrain.max_init_level=2",
+    )
+    env = make_env(cfg, num_envs=8)
+    assert (env.terrain.origin[:, 2] < -cfg.robot.init_base_height_m + cfg.robot.min_base_height_m).any()
+    for _ in range(10):
+        env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert (env.episode_length_buf == 10).all(), "a robot standing on its tile was terminated"
+    above = env.base_pos[:, 2] - env.terrain.height_at(env.base_pos[:, :2])
+    np.testing.assert_allclose(obs_terms.base_height(env)[:, 0], above, atol=1e-12)
+    assert (above > cfg.robot.min_base_height_m).all()
+
+
 def test_curriculum_promotes_far_walkers_and_demotes_idlers() -> None:
     cfg = TerrainConfig(kind="grid", num_levels=4, num_tiles_per_level=2, tile_size_m=4.0, max_init_level=1)
     terrain = EnvTerrain(cfg, num_envs=3, generator=torch.Generator().manual_seed(0))

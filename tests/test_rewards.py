@@ -50,10 +50,10 @@ def test_feet_slip_counts_planar_speed_of_feet_on_the_ground() -> None:
     assert rewards.feet_slip(env).item() == pytest.approx(0.25)
 
 
-def test_base_height_is_measured_above_the_terrain() -> None:
-    env = _env(base_pos=T([[0.0, 0.0, 1.35]], dtype=torch.float64))
-    env.terrain = SimpleNamespace(height_at=lambda xy: torch.full(xy.shape[:-1], 1.0, dtype=torch.float64))
-    assert rewards.base_height(env).item() == pytest.approx(0.05**2)
+def test_base_height_penalises_the_squared_distance_from_its_target() -> None:
+    # The height is above the ground under the base (the env's property, tested with the terrain).
+    env = _env(base_height_above_ground=T([0.35, 0.3, 0.1], dtype=torch.float64))
+    assert rewards.base_height(env).tolist() == pytest.approx([0.05**2, 0.0, 0.2**2])
 
 
 def test_undesired_contacts_and_stand_still() -> None:

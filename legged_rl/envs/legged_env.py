@@ -157,7 +157,7 @@ class LeggedEnv(VecEnv):
 
     def terminated(self) -> torch.Tensor:
         """A fall: base too low or tilted too far (both at once catch a robot sinking while upright)."""
-        height = self.qpos[:, self.root_qpos + 2]
+        height = self.base_height_above_ground
         tilt = torch.acos(torch.clamp(-self.projected_gravity[:, 2], -1.0, 1.0))
         return (height < self.robot_cfg.min_base_height_m) | (tilt > self.robot_cfg.max_tilt_rad)
 
@@ -218,6 +218,11 @@ class LeggedEnv(VecEnv):
     def foot_vel(self) -> torch.Tensor:
         """(num_envs, feet, 3) world linear velocities of the foot sites."""
         return self.sensordata[:, self.foot_vel_idx]
+
+    @property
+    def base_height_above_ground(self) -> torch.Tensor:
+        """(num_envs,) base height above the terrain under it; a tile's floor may lie below z = 0."""
+        return self.base_pos[:, 2] - self.terrain.height_at(self.base_pos[:, :2])
 
     @property
     def foot_height(self) -> torch.Tensor:

@@ -59,7 +59,7 @@ def foot_contact(env: LeggedEnv) -> torch.Tensor:
 
 
 def base_height(env: LeggedEnv) -> torch.Tensor:
-    return env.qpos[:, env.root_qpos + 2 : env.root_qpos + 3]
+    return env.base_height_above_ground.unsqueeze(-1)
 
 
 def height_scan(env: LeggedEnv) -> torch.Tensor:

@@ -67,8 +67,7 @@ def feet_air_time(env: LeggedEnv) -> torch.Tensor:
 
 def base_height(env: LeggedEnv) -> torch.Tensor:
     # Hold the base at its nominal height above the ground under it.
-    ground = env.terrain.height_at(env.base_pos[:, :2])
-    return (env.base_pos[:, 2] - ground - env.task_cfg.base_height_target_m).square()
+    return (env.base_height_above_ground - env.task_cfg.base_height_target_m).square()
 
 
 def feet_slip(env: LeggedEnv) -> torch.Tensor:
