@@ -7,7 +7,8 @@ slopes, stairs up and down) with base-velocity kicks, in the sim2sim evaluator o
 Per policy: fall rate over all walks, the furthest difficulty passed per terrain type (mean over
 seeds; a walk that passed no tile counts 0), linear-velocity tracking RMSE, and where the policy
 estimates its base velocity (DreamWaq) that estimate's RMSE against the simulator, next to the RMSE
-of always guessing zero. Writes <out>.json and <out>.md.
+of always guessing zero. Writes <out>.json, <out>.md and <out>.png: per terrain type, the fraction
+of walks that crossed the tile of each difficulty, one line per policy.
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from legged_rl.eval.sim2sim import load_policy
-from legged_rl.eval.track import TrackSettings, walk_track
+from legged_rl.eval.track import TrackSettings, physical_difficulty, walk_track
+from legged_rl.logging.plot import save_figure
 from legged_rl.sim.model import resolve_asset
+from legged_rl.terrain import TerrainConfig
 
 TYPES = ["rough", "slope_up", "slope_down", "stairs_up", "stairs_down"]
 
@@ -57,6 +60,40 @@ def summarise(walks: list[dict], types: list[str]) -> dict:
         ),
         "walks": walks,
     }
+
+
+def tile_difficulties(settings: TrackSettings) -> list[float]:
+    return list(np.linspace(0.0, 1.0, settings.num_tiles))
+
+
+def pass_curve(walks: list[dict], kind: str, difficulties: list[float]) -> list[float]:
+    """Fraction of the `kind` walks that crossed the tile of each difficulty (a walk that never left
+    its first tile crossed none)."""
+    passed = [w["difficulty_passed"] for w in walks if w["terrain"] == kind]
+    return [float(np.mean([p is not None and p >= d - 1e-9 for p in passed])) for d in difficulties]
+
+
+def plot_pass_curves(results: dict, settings: TrackSettings, path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    difficulties = tile_difficulties(settings)
+    terrain = TerrainConfig(kind="grid")  # the track's difficulty ranges, for the axis labels
+    fig = Figure(figsize=(3.2 * len(settings.types), 3.0), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(settings.types), squeeze=False)[0]
+    for ax, kind in zip(axes, settings.types, strict=True):
+        for name, r in results.items():
+            ax.plot(difficulties, pass_curve(r["walks"], kind, difficulties), marker="o", label=name)
+        unit, value = next(iter(physical_difficulty(terrain, kind, 1.0).items()))
+        ax.set_title(f"{kind} (1.0 = {value:.3g} {unit.rsplit('_', 1)[-1]})", fontsize=9)
+        ax.set_xlabel("tile difficulty", fontsize=8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("fraction of walks past it", fontsize=8)
+    axes[0].legend(fontsize=7)
+    save_figure(fig, path)
 
 
 def markdown(results: dict, types: list[str]) -> str:
@@ -100,6 +137,7 @@ def main() -> None:
         json.dumps({"settings": settings.__dict__, "results": results}, indent=1)
     )
     out.with_suffix(".md").write_text(markdown(results, TYPES))
+    plot_pass_curves(results, settings, out.with_suffix(".png"))
     print(markdown(results, TYPES))
 
 

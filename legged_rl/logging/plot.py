@@ -84,7 +84,7 @@ def plot_runs(
             for tag in group_tags
         }
         path = out / f"{_safe_filename(group)}.png"
-        _save_atomic(_group_figure(group, series), path)
+        save_figure(_group_figure(group, series), path)
         written.append(path)
     return written
 
@@ -148,7 +148,8 @@ def _draw_curves(ax: Axes, tag: str, series: dict[str, list[tuple[int, float]]])
     ax.grid(True, alpha=0.3)
 
 
-def _save_atomic(fig: Figure, path: Path) -> None:
+def save_figure(fig: Figure, path: Path) -> None:
+    """Write ``fig`` as a PNG at ``path`` atomically."""
     # Temp file in the same dir + os.replace: readers never see a half-written PNG.
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
