@@ -2,7 +2,7 @@
 slopes, stairs up and down) with base-velocity kicks, in the sim2sim evaluator on the target model.
 
     python scripts/compare_blind.py ppo=runs/a/policy.onnx dreamwaq=runs/b/policy.onnx ... \
-        --model assets/robots/quadruped/quadruped_hw.xml --seeds 3 --out docs/blind_comparison
+        --model assets/robots/quadruped/quadruped_hw.xml --seeds 10 --jobs 2 --out docs/blind_comparison
 
 Per policy: fall rate over all walks, the furthest difficulty passed per terrain type (mean over
 seeds; a walk that passed no tile counts 0), linear-velocity tracking RMSE, and where the policy
@@ -14,7 +14,9 @@ of walks that crossed the tile of each difficulty, one line per policy.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -28,18 +30,34 @@ from legged_rl.terrain import TerrainConfig
 TYPES = ["rough", "slope_up", "slope_down", "stairs_up", "stairs_down"]
 
 
-def compare(policies: dict[str, Path], model: Path | None, seeds: int, settings: TrackSettings) -> dict:
-    results = {}
+def compare(
+    policies: dict[str, Path], model: Path | None, seeds: int, settings: TrackSettings, jobs: int = 1
+) -> dict:
+    """Every policy on every (seed, terrain type) track; `jobs` walks run in parallel processes (the
+    walks are deterministic, so the results do not depend on it)."""
+    walks = []
     for name, policy in policies.items():
-        target = model or resolve_asset(load_policy(policy)[1].target_model)
-        walks = []
+        contract = load_policy(policy)[1]
+        # No target model in the contract: the evaluator falls back to the training model.
+        target = model or (resolve_asset(contract.target_model) if contract.target_model else None)
         for seed in range(seeds):
             per_seed = TrackSettings(**{**settings.__dict__, "seed": seed})
-            walks += [walk_track(policy, target, kind, per_seed) for kind in settings.types]
-        results[name] = summarise(walks, settings.types)
+            walks += [(name, (policy, target, kind, per_seed)) for kind in settings.types]
+    with ProcessPoolExecutor(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
+        done = (pool.map if pool else map)(_walk, [args for _, args in walks])
+        by_policy: dict[str, list[dict]] = {name: [] for name in policies}
+        for (name, _), walk in zip(walks, done, strict=True):
+            by_policy[name].append(walk)
+    results = {}
+    for name, policy in policies.items():
+        results[name] = summarise(by_policy[name], settings.types)
         results[name]["policy"] = str(policy)
         print(name, json.dumps({k: v for k, v in results[name].items() if k != "walks"}))
     return results
+
+
+def _walk(args: tuple[Path, Path, str, TrackSettings]) -> dict:
+    return walk_track(*args)
 
 
 def summarise(walks: list[dict], types: list[str]) -> dict:
@@ -124,6 +142,7 @@ def main() -> None:
     parser.add_argument("--push-interval", type=float, default=3.0, help="seconds between kicks")
     parser.add_argument("--push-speed", type=float, default=0.5, help="m/s per kick")
     parser.add_argument("--speed", type=float, default=0.5, help="forward command, m/s")
+    parser.add_argument("--jobs", type=int, default=1, help="walks run in parallel processes")
     parser.add_argument("--out", default="blind_comparison", help="output path without suffix")
     args = parser.parse_args()
     policies = dict(p.split("=", 1) for p in args.policies)
@@ -131,7 +150,7 @@ def main() -> None:
         types=TYPES, speed_mps=args.speed, push_interval_s=args.push_interval, push_speed_mps=args.push_speed
     )
     model = resolve_asset(args.model) if args.model else None
-    results = compare({k: Path(v) for k, v in policies.items()}, model, args.seeds, settings)
+    results = compare({k: Path(v) for k, v in policies.items()}, model, args.seeds, settings, args.jobs)
     out = Path(args.out)
     out.with_suffix(".json").write_text(
         json.dumps({"settings": settings.__dict__, "results": results}, indent=1)

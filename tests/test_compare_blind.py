@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
 
-_spec = importlib.util.spec_from_file_location(
-    "compare_blind", Path(__file__).parents[1] / "scripts" / "compare_blind.py"
-)
-compare_blind = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(compare_blind)
+# Importable by name, so that parallel walks can pickle the script's functions.
+sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
+import compare_blind  # noqa: E402
 
 
 def _walk(terrain: str, passed: float | None, outcome: str = "fell", **extra) -> dict:
@@ -48,3 +46,13 @@ def test_summary_pools_falls_and_estimates() -> None:
     assert summary["estimate_rmse_mps"] == pytest.approx(0.2)
     assert summary["estimate_zero_predictor_rmse_mps"] == pytest.approx(0.4)
     assert compare_blind.summarise([_walk("rough", 0.2)], ["rough"])["estimate_rmse_mps"] is None
+
+
+def test_parallel_walks_give_the_same_results(tiny_run: Path) -> None:
+    settings = compare_blind.TrackSettings(types=["rough", "stairs_up"], num_tiles=2, push_interval_s=1.0)
+    policies = {"a": tiny_run / "policy.onnx", "b": tiny_run / "policy.onnx"}
+    serial = compare_blind.compare(policies, None, 2, settings, jobs=1)
+    parallel = compare_blind.compare(policies, None, 2, settings, jobs=2)
+    assert parallel == serial
+    assert [w["terrain"] for w in serial["a"]["walks"]] == ["rough", "stairs_up"] * 2
+    assert serial["a"]["walks"][0] != serial["a"]["walks"][2], "each seed walks its own terrain and kicks"

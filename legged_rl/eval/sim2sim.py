@@ -34,7 +34,11 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
     if not Path(policy_path).is_file():
         raise ContractError(f"policy file not found: {policy_path}")
     try:
-        session = ort.InferenceSession(str(policy_path), providers=["CPUExecutionProvider"])
+        # One thread: a policy MLP is too small to gain from more, and idle pool threads spin.
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = 1
+        options.inter_op_num_threads = 1
+        session = ort.InferenceSession(str(policy_path), options, providers=["CPUExecutionProvider"])
     except Exception as err:
         raise ContractError(
             f"{policy_path} is not a loadable ONNX model: {str(err).splitlines()[0]}"
