@@ -191,6 +191,9 @@ class Runner(OnPolicyRunner):
         # rsl-rl stores the index of the last iteration run; resume needs the count done.
         saved["iterations_done"] = self.current_learning_iteration + 1
         saved["infos"] = infos
+        curriculum = self.env.terrain.curriculum
+        if curriculum is not None:  # a resumed rough-terrain run goes on from the rows it reached
+            saved["terrain_levels"] = torch.from_numpy(curriculum.levels.copy())
         atomic_torch_save(saved, Path(path))
         self.logger.save_model(path, self.current_learning_iteration)
 
@@ -203,7 +206,19 @@ class Runner(OnPolicyRunner):
                 f"checkpoint {path} is corrupt or does not fit this config: {one_line(err)}"
             ) from err
         self.current_learning_iteration = int(loaded.get("iterations_done", loaded["iter"] + 1))
+        self._restore_terrain_levels(loaded.get("terrain_levels"))
         return loaded.get("infos")
+
+    def _restore_terrain_levels(self, saved: torch.Tensor | None) -> None:
+        """Each env's curriculum row from the checkpoint. They apply from each env's next reset.
+        With another env count, the saved rows are drawn from at random, so the spread is kept."""
+        curriculum = self.env.terrain.curriculum
+        if saved is None or curriculum is None:
+            return
+        levels = np.clip(saved.numpy(), 0, curriculum.num_levels - 1)
+        if len(levels) != curriculum.num_envs:
+            levels = curriculum.rng.choice(levels, size=curriculum.num_envs)
+        curriculum.levels[:] = levels
 
 
 class StudentRunner(Runner, DistillationRunner):

@@ -284,6 +284,10 @@ def test_plot_runs_overlays_one_labelled_line_per_run(tmp_path: Path) -> None:
     assert [line.get_label() for line in ax.get_lines()] == ["ppo", "dreamwaq"]
     assert list(ax.get_lines()[1].get_ydata()) == [-it for it in range(10)]
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["ppo", "dreamwaq"]
+    # A tag only the second run logs keeps that run's colour.
+    only_b = {"Loss/estimator_kl": {"dreamwaq": curves["dreamwaq"]["Loss/estimator_kl"]}}
+    ax = _group_figure("Loss", only_b, {"ppo": "C0", "dreamwaq": "C1"}).axes[0]
+    assert ax.get_lines()[0].get_color() == "C1"
     with pytest.raises(ValueError, match="Loss/nope"):
         plot_runs(runs, tmp_path / "plots", tags=["Loss/nope"])
 

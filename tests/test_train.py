@@ -50,6 +50,34 @@ def test_resume_continues_iterations_optimizer_and_logs(tmp_path: Path) -> None:
     assert steps == [0, 1, 2, 3]
 
 
+def test_resume_keeps_the_terrain_curriculum(tmp_path: Path) -> None:
+    grid = ["terrain=rough", "terrain.num_levels=4", "terrain.num_tiles_per_level=2", "terrain.tile_size_m=4"]
+    cfg = small_config(*grid, "terrain.border_m=1", "terrain.platform_size_m=2")
+    runner = Runner(
+        make_env(cfg, num_envs=8), rsl_rl_config(cfg), log_dir=str(tmp_path / "a"), progress=False
+    )
+    reached = np.array([3, 3, 2, 3, 1, 3, 2, 3])  # rows a long run has climbed to
+    runner.env.terrain.curriculum.levels[:] = reached
+    runner.save(str(tmp_path / "model_9.pt"))
+
+    resumed = Runner(
+        make_env(cfg, num_envs=8), rsl_rl_config(cfg), log_dir=str(tmp_path / "b"), progress=False
+    )
+    assert not np.array_equal(resumed.env.terrain.curriculum.levels, reached)  # a fresh env starts low
+    resumed.load(str(tmp_path / "model_9.pt"))
+    assert np.array_equal(resumed.env.terrain.curriculum.levels, reached)
+    # The next reset spawns each env on its restored row.
+    curriculum = resumed.env.terrain.curriculum
+    spawn = resumed.env.terrain.spawn_points(torch.arange(8)).numpy()
+    np.testing.assert_allclose(spawn, curriculum.origins[reached, curriculum.columns])
+    # Another env count draws from the saved rows.
+    wider = Runner(
+        make_env(cfg, num_envs=16), rsl_rl_config(cfg), log_dir=str(tmp_path / "c"), progress=False
+    )
+    wider.load(str(tmp_path / "model_9.pt"))
+    assert set(wider.env.terrain.curriculum.levels.tolist()) <= {1, 2, 3}
+
+
 def _mean(points: list[tuple[int, float]]) -> float:
     return float(np.mean([v for _, v in points]))
 

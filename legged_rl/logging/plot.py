@@ -73,6 +73,7 @@ def plot_runs(
     logs raise ``ValueError``.
     """
     per_run = {label: load_run_curves(path) for label, path in runs.items()}
+    colors = {label: f"C{i % 10}" for i, label in enumerate(runs)}  # a run keeps its colour on every axis
     available = list(dict.fromkeys(tag for curves in per_run.values() for tag in curves))
     selected = _select_tags(available, tags)
     out = Path(out_dir)
@@ -84,7 +85,7 @@ def plot_runs(
             for tag in group_tags
         }
         path = out / f"{_safe_filename(group)}.png"
-        save_figure(_group_figure(group, series), path)
+        save_figure(_group_figure(group, series, colors), path)
         written.append(path)
     return written
 
@@ -109,7 +110,9 @@ def _safe_filename(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]", "_", name).strip(".") or "group"
 
 
-def _group_figure(group: str, curves: dict[str, dict[str, list[tuple[int, float]]]]) -> Figure:
+def _group_figure(
+    group: str, curves: dict[str, dict[str, list[tuple[int, float]]]], colors: dict[str, str] | None = None
+) -> Figure:
     # Figure + Agg canvas directly: no pyplot, so the process-wide backend (and anyone's GUI) is untouched.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -121,20 +124,23 @@ def _group_figure(group: str, curves: dict[str, dict[str, list[tuple[int, float]
     fig.suptitle(group)
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
     for ax, (tag, series) in zip(axes, curves.items(), strict=False):
-        _draw_curves(ax, tag, series)
+        _draw_curves(ax, tag, series, colors or {})
     for ax in axes[len(curves) :]:
         ax.set_visible(False)
     return fig
 
 
-def _draw_curves(ax: Axes, tag: str, series: dict[str, list[tuple[int, float]]]) -> None:
+def _draw_curves(
+    ax: Axes, tag: str, series: dict[str, list[tuple[int, float]]], colors: dict[str, str]
+) -> None:
     from matplotlib.ticker import MaxNLocator
 
     for label, points in series.items():
         steps = [step for step, _ in points]
         values = [value for _, value in points]
         # A lone point draws no line; give short curves markers so they are visible.
-        ax.plot(steps, values, linewidth=1.0, marker="." if len(points) < 20 else None, label=label or None)
+        marker = "." if len(points) < 20 else None
+        ax.plot(steps, values, linewidth=1.0, marker=marker, label=label or None, color=colors.get(label))
     if any(series):  # labelled runs (a comparison) get a legend; a single unlabelled run needs none
         ax.legend(fontsize=6)
     _, _, name = tag.partition("/")
