@@ -16,6 +16,7 @@ import torch
 from mcap.reader import make_reader
 from rsl_rl.utils.utils import resolve_class
 
+from legged_rl.logging import plot
 from legged_rl.logging.mcap_log import (
     McapLog,
     git_state,
@@ -266,7 +267,9 @@ def test_plot_run_tag_filter_and_run_folder(tmp_path: Path) -> None:
         plot_run(tmp_path / "run", tmp_path / "plots", tags=["Loss/nope"])
 
 
-def test_plot_runs_overlays_one_labelled_line_per_run(tmp_path: Path) -> None:
+def test_plot_runs_overlays_one_labelled_line_per_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     _write_run(tmp_path / "a")
     writer = McapLogWriter(tmp_path / "b")  # a second run logging one shared tag and one of its own
     for it in range(10):
@@ -284,10 +287,12 @@ def test_plot_runs_overlays_one_labelled_line_per_run(tmp_path: Path) -> None:
     assert [line.get_label() for line in ax.get_lines()] == ["ppo", "dreamwaq"]
     assert list(ax.get_lines()[1].get_ydata()) == [-it for it in range(10)]
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["ppo", "dreamwaq"]
-    # A tag only the second run logs keeps that run's colour.
-    only_b = {"Loss/estimator_kl": {"dreamwaq": curves["dreamwaq"]["Loss/estimator_kl"]}}
-    ax = _group_figure("Loss", only_b, {"ppo": "C0", "dreamwaq": "C1"}).axes[0]
-    assert ax.get_lines()[0].get_color() == "C1"
+    # Through plot_runs itself: a tag only the second run logs keeps that run's colour.
+    figures = {}
+    monkeypatch.setattr(plot, "save_figure", lambda fig, path: figures.setdefault(path.name, fig))
+    plot_runs(runs, tmp_path / "plots", tags=["Train/mean_reward", "Loss/estimator_kl"])
+    assert [line.get_color() for line in figures["Train.png"].axes[0].get_lines()] == ["C0", "C1"]
+    assert [line.get_color() for line in figures["Loss.png"].axes[0].get_lines()] == ["C1"]
     with pytest.raises(ValueError, match="Loss/nope"):
         plot_runs(runs, tmp_path / "plots", tags=["Loss/nope"])
 
