@@ -19,6 +19,7 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import distributed, registry
+from legged_rl.checkpoint import atomic_torch_save, load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import REPO_ROOT, TrainConfig
 from legged_rl.distributed import DistInfo
@@ -198,8 +199,8 @@ class Runner(OnPolicyRunner):
         self.logger.save_model(path, self.current_learning_iteration)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
+        loaded = load_checkpoint(path)
         try:
-            loaded = torch.load(path, weights_only=False, map_location="cpu")
             self.alg.load(loaded, load_cfg, strict)
         except Exception as err:
             raise UserError(
@@ -227,19 +228,13 @@ class StudentRunner(Runner, DistillationRunner):
 
     def load_teacher(self, path: Path) -> None:
         """The teacher's weights from its PPO run's checkpoint (its actor)."""
+        loaded = load_checkpoint(path)
         try:
-            loaded = torch.load(path, weights_only=False, map_location="cpu")
             if "actor_state_dict" not in loaded:
                 raise ValueError("not a PPO checkpoint (no actor_state_dict)")
             self.alg.load(loaded, {"teacher": True}, strict=True)
         except Exception as err:
             raise UserError(f"teacher checkpoint {path} does not fit this student: {one_line(err)}") from err
-
-
-def atomic_torch_save(obj: object, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -20,6 +20,7 @@ import torch
 from rsl_rl.models import MLPModel
 from rsl_rl.utils import resolve_callable
 
+from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs_terms
@@ -98,8 +99,8 @@ def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
     actor_class = resolve_callable(actor_cfg.pop("class_name"))
     groups = {role: [policy_group(cfg)]}
     actor = actor_class(env.get_observations(), groups, role, env.num_actions, **actor_cfg)
+    state = load_checkpoint(checkpoint)
     try:
-        state = torch.load(checkpoint, weights_only=False, map_location="cpu")
         actor.load_state_dict(state[f"{role}_state_dict"])
     except Exception as err:
         raise UserError(

@@ -1,0 +1,47 @@
+"""Checkpoint files: written atomically, read without running code.
+
+A checkpoint is a pickle, and unpickling an arbitrary one runs whatever it names: a checkpoint a
+stranger shares could run a shell command on `resume`, `teacher_run=` or `export`. Ours hold only
+tensors and plain containers of numbers and strings, so they load with torch's restricted
+unpickler (`weights_only=True`), which refuses every other global.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+
+import torch
+
+from legged_rl.compose import UserError, one_line
+
+
+class UnsafeCheckpointError(UserError):
+    """A checkpoint that names code to run when unpickled: refused, never loaded."""
+
+
+def atomic_torch_save(obj: object, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """The checkpoint's dict, loaded with torch's allow-list of tensors and plain data only."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"checkpoint not found: {path}")
+    try:
+        loaded = torch.load(path, weights_only=True, map_location="cpu")
+    except pickle.UnpicklingError as err:
+        # torch raises this for any global outside its allow-list: code, classes, functions.
+        raise UnsafeCheckpointError(
+            f"checkpoint {path} holds objects beyond tensors and plain data; refusing to load it"
+            f" ({one_line(err).split('.')[0]})"
+        ) from err
+    except Exception as err:
+        raise UserError(f"checkpoint {path} is corrupt: {one_line(err)}") from err
+    if not isinstance(loaded, dict):
+        raise UserError(f"checkpoint {path} holds a {type(loaded).__name__}, not a dict of state")
+    return loaded
