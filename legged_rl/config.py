@@ -124,31 +124,28 @@ class HeightScanConfig:
 
 @dataclass
 class TaskConfig:
-    """A task: which class runs it, its observations, commands and weighted reward terms."""
+    """What every task family shares: its class, observations, weighted reward terms, episodes and
+    randomisation. Each family extends it with its own typed schema (`VelocityTaskConfig`,
+    `TrackingTaskConfig`), named first in the task file's defaults list."""
 
     name: str = MISSING
     description: str = MISSING
     entry_point: str = MISSING
     """`module:Class` of the task, e.g. `tasks.locomotion.velocity:VelocityTask`."""
+    family: str = MISSING
+    """Which family's schema this is (set by the schema): a saved run's config is read with it."""
     episode_length_s: float = 20.0
-    commands: CommandConfig = field(default_factory=CommandConfig)
     policy_obs: list[ObsTerm] = field(default_factory=list)
     critic_obs: list[ObsTerm] = field(default_factory=list)
+    observation_groups: dict[str, list[ObsTerm]] = field(default_factory=dict)
+    """Further observation groups by name (e.g. a reference-motion group for a discriminator)."""
     rewards: dict[str, float] = field(default_factory=dict)
-    """Reward term name -> weight; the per-step reward is the weighted sum times the control dt."""
-    tracking_sigma: float = 0.25
-    """Width of the exp kernel of the velocity tracking terms, (m/s)^2."""
-    feet_air_time_target_s: float = 0.2
-    base_height_target_m: float = 0.0
-    """For `base_height`: the base's height above the terrain under it."""
+    """Reward term name -> weight; the per-step reward is the weighted sum times the control dt.
+    Terms with weight 0 are not computed."""
     soft_joint_limit: float = 0.9
     """For `joint_limits`: fraction of each joint's range beyond which the penalty starts."""
     gait_period_s: float = 0.8
     """For the gait clock (`gait_phase` observation, `gait_contact` reward): one full stride."""
-    foot_clearance_target_m: float = 0.08
-    """For `feet_clearance`: swing-foot height above the terrain to reach."""
-    deviation_joints: list[str] = field(default_factory=list)
-    """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     height_scan: HeightScanConfig = field(default_factory=HeightScanConfig)
     history_length: int = 1
@@ -166,6 +163,23 @@ class TaskConfig:
     reset_base_vel_noise: float = 0.1
     max_qvel: float = 1000.0
     """An env whose |qvel| exceeds this (or is not finite) is counted as exploded and reset."""
+
+
+@dataclass
+class VelocityTaskConfig(TaskConfig):
+    """Velocity locomotion: joystick commands and the knobs of its reward terms."""
+
+    family: str = "velocity"
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    tracking_sigma: float = 0.25
+    """Width of the exp kernel of the velocity tracking terms, (m/s)^2."""
+    feet_air_time_target_s: float = 0.2
+    base_height_target_m: float = 0.0
+    """For `base_height`: the base's height above the terrain under it."""
+    foot_clearance_target_m: float = 0.08
+    """For `feet_clearance`: swing-foot height above the terrain to reach."""
+    deviation_joints: list[str] = field(default_factory=list)
+    """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
 
 
 @dataclass
@@ -252,6 +266,19 @@ class TrainConfig:
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
 
 
+TASK_SCHEMAS: dict[str, type[TaskConfig]] = {"velocity": VelocityTaskConfig}
+"""Each task family's typed schema, by `TaskConfig.family`."""
+
+
+def task_schema(family: str) -> type[TaskConfig]:
+    if family not in TASK_SCHEMAS:
+        raise ValueError(f"unknown task family '{family}' (known: {sorted(TASK_SCHEMAS)})")
+    return TASK_SCHEMAS[family]
+
+
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
+    # Each family's schema, named first in its task files' defaults (`- velocity_schema`).
+    for family, schema in TASK_SCHEMAS.items():
+        cs.store(group="task", name=f"{family}_schema", node=schema)

@@ -21,7 +21,7 @@ from rsl_rl.utils.logger import Logger
 from legged_rl import distributed, registry
 from legged_rl.checkpoint import atomic_torch_save, load_checkpoint
 from legged_rl.compose import UserError, one_line
-from legged_rl.config import REPO_ROOT, TrainConfig
+from legged_rl.config import REPO_ROOT, TrainConfig, task_schema
 from legged_rl.distributed import DistInfo
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.logging.progress import ProgressBar
@@ -256,8 +256,12 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None) -> TrainC
     if not path.is_file():
         raise UserError(f"{run_dir} is not a legged_rl run (no {CONFIG_FILE})")
     try:
+        saved = OmegaConf.load(path)
+        # Runs from before per-family schemas were all velocity tasks.
+        family = OmegaConf.select(saved, "task.family", default="velocity")
         schema = OmegaConf.structured(TrainConfig)
-        cfg = OmegaConf.merge(schema, OmegaConf.load(path), OmegaConf.from_dotlist(overrides or []))
+        schema.task = OmegaConf.structured(task_schema(family))
+        cfg = OmegaConf.merge(schema, saved, OmegaConf.from_dotlist(overrides or []))
         return OmegaConf.to_object(cfg)  # type: ignore[return-value]
     except Exception as err:
         raise UserError(f"cannot read {path}: {str(err).splitlines()[0]}") from err

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - override /robot@_global_.robot: g1_feet
 
 # Joystick velocity tracking on flat ground for the 29-joint G1 (feet-only collision model).

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - override /robot@_global_.robot: g1_legs
 
 # Joystick walking for the G1 with the policy on the 12 leg joints (waist and arms held). A humanoid

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - override /robot@_global_.robot: quadruped
 
 # Joystick velocity tracking on flat ground for the Go1-class quadruped, with randomised friction,

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - override /robot@_global_.robot: tiny_quad
 
 # Joystick velocity tracking on flat ground for the TinyQuad; the CI and quickstart default.

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - velocity_flat_quadruped
   - override /terrain@_global_.terrain: rough
   - _self_

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - velocity_rough_quadruped
   - override /algo@_global_.algo: distillation
   - _self_

@@ -1,4 +1,5 @@
 defaults:
+  - velocity_schema
   - velocity_rough_quadruped
   - _self_
 

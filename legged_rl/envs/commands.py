@@ -1,4 +1,10 @@
-"""Velocity command generator: (vx, vy, yaw rate) per env, resampled on a timer."""
+"""Command terms: what a task asks of the robot, one small interface for every family.
+
+The env core builds the term its task names (`LeggedEnv.make_command`), resets it with the envs,
+steps it once per control step, and asks it for a reset state (a tracker starts on its reference)
+and for the contract's `command` block. Observation terms read the term's state through the env
+(`env.velocity_command`, `env.motion`).
+"""
 
 from __future__ import annotations
 
@@ -7,11 +13,49 @@ import torch
 from legged_rl.config import CommandConfig
 
 
-class VelocityCommand:
+class CommandTerm:
+    """Per-env command state. Subclasses set `kind` and override what they need."""
+
+    kind: str = ""
+
+    def reset(self, ids: torch.Tensor) -> None:
+        """Start new episodes for envs `ids` (after their physics state was reset)."""
+
+    def step(self) -> None:
+        """Advance one control step (after physics)."""
+
+    def reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """(qpos, qvel) to reset envs `ids` to, or None for the env's default-pose reset."""
+        return None
+
+    def finished(self) -> torch.Tensor:
+        """(num_envs,) bool: envs whose command has run out (a clip's end); they time out."""
+        return torch.zeros(self.num_envs, dtype=torch.bool)
+
+    def planar_velocity(self, ids: torch.Tensor) -> torch.Tensor:
+        """(len(ids), 2) base-frame velocity the envs were asked for (the terrain curriculum's yardstick)."""
+        return torch.zeros(len(ids), 2, dtype=torch.float64)
+
+    def contract(self) -> dict:
+        """The exported policy's `command` block: {kind, params}."""
+        raise NotImplementedError
+
+    def state_dict(self) -> dict:
+        """What a checkpoint keeps of the term (statistics that outlive episodes)."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
+
+
+class VelocityCommand(CommandTerm):
     """Holds `command` (num_envs, 3) in the base yaw frame; a fraction of resamples stand still."""
+
+    kind = "velocity"
 
     def __init__(self, cfg: CommandConfig, num_envs: int, control_dt_s: float, generator: torch.Generator):
         self.cfg = cfg
+        self.num_envs = num_envs
         self.generator = generator
         self.resample_steps = max(1, round(cfg.resample_s / control_dt_s))
         ranges = [cfg.lin_vel_x, cfg.lin_vel_y, cfg.ang_vel_yaw]
@@ -19,6 +63,9 @@ class VelocityCommand:
         self.high = torch.tensor([r[1] for r in ranges], dtype=torch.float64)
         self.command = torch.zeros(num_envs, 3, dtype=torch.float64)
         self.steps_left = torch.zeros(num_envs, dtype=torch.long)
+
+    def reset(self, ids: torch.Tensor) -> None:
+        self.resample(ids)
 
     def resample(self, ids: torch.Tensor) -> None:
         n = len(ids)
@@ -35,3 +82,19 @@ class VelocityCommand:
         """Count down one control step and resample the envs whose timer ran out."""
         self.steps_left -= 1
         self.resample((self.steps_left <= 0).nonzero().squeeze(-1))
+
+    def planar_velocity(self, ids: torch.Tensor) -> torch.Tensor:
+        return self.command[ids, :2]
+
+    def contract(self) -> dict:
+        c = self.cfg
+        return {
+            "kind": self.kind,
+            "params": {
+                "lin_vel_x": list(c.lin_vel_x),
+                "lin_vel_y": list(c.lin_vel_y),
+                "ang_vel_yaw": list(c.ang_vel_yaw),
+                "resample_s": c.resample_s,
+                "standing_fraction": c.standing_fraction,
+            },
+        }

@@ -29,6 +29,13 @@ class ObservationHistory:
             self.frames[self.fresh] = frame[self.fresh].unsqueeze(1).expand(-1, self.frames.shape[1], -1)
             self.fresh[:] = False
 
+    def peek(self, frame: torch.Tensor) -> torch.Tensor:
+        """What `flat()` would return after `push(frame)`, leaving the history as it is."""
+        frames = torch.roll(self.frames, shifts=-1, dims=1)
+        frames[:, -1] = frame
+        frames[self.fresh] = frame[self.fresh].unsqueeze(1).expand(-1, frames.shape[1], -1)
+        return frames.reshape(frames.shape[0], -1)
+
     def flat(self) -> torch.Tensor:
         """(num_envs, length * frame): frames concatenated oldest to newest."""
         return self.frames.reshape(self.frames.shape[0], -1).clone()

@@ -20,7 +20,7 @@ from legged_rl.compose import UserError
 from legged_rl.config import ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
-from legged_rl.envs.commands import VelocityCommand
+from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.history import ObservationHistory
 from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
@@ -39,13 +39,18 @@ from legged_rl.sim.model import (
 )
 
 RewardFn = Callable[["LeggedEnv"], torch.Tensor]
+ObservationFn = Callable[["LeggedEnv"], torch.Tensor]
 
 
 class LeggedEnv(VecEnv):
     """N legged robots on one backend. Tensors are (num_envs, ...); physics state is float64."""
 
     reward_functions: dict[str, RewardFn] = {}
-    """Task-defined reward terms by name; the config's `rewards` picks and weights them."""
+    """Task-defined reward terms by name; the config's `rewards` picks and weights them. A stateful
+    term is an object with `__call__(env)` and `reset(ids)`: it owns its buffers and resets with
+    the envs."""
+    observation_functions: dict[str, ObservationFn] = {}
+    """Task-defined privileged observation terms (critic, teachers) on top of the shared ones."""
 
     def __init__(self, cfg: TrainConfig, num_envs: int | None = None) -> None:
         self.cfg = cfg
@@ -98,9 +103,7 @@ class LeggedEnv(VecEnv):
         self.action = torch.zeros(self.num_envs, n, dtype=torch.float64)
         self.last_action = torch.zeros_like(self.action)
         self.prev_joint_vel = torch.zeros_like(self.action)
-        self.commands = VelocityCommand(
-            self.task_cfg.commands, self.num_envs, self.control_dt_s, self.generator
-        )
+        self.commands = self.make_command()
         self.foot_contact_idx = self._sensor_adr([f"{b}_contact" for b in robot.foot_bodies], 1)
         self.foot_pos_idx = self._sensor_adr([f"{s}_pos" for s in robot.foot_sites], 3)
         self.foot_vel_idx = self._sensor_adr([f"{s}_linvel" for s in robot.foot_sites], 3)
@@ -111,11 +114,6 @@ class LeggedEnv(VecEnv):
         self.feet_air_time = torch.zeros(self.num_envs, len(robot.foot_sites), dtype=torch.float64)
         joint_ids = self.model.dof_jntid[self.joints.dof_adr]
         self.joint_range = torch.from_numpy(self.model.jnt_range[joint_ids].copy())
-        unknown = sorted(set(self.task_cfg.deviation_joints) - set(robot.joint_names))
-        if unknown:
-            raise UserError(f"task.deviation_joints {unknown} are not policy joints")
-        names = self.task_cfg.deviation_joints or robot.joint_names
-        self.deviation_joint_idx = torch.as_tensor([robot.joint_names.index(j) for j in names])
 
         rand = self.task_cfg.randomization
         randomizer = ModelRandomizer(rand, self.model, self.joints, self.base_body)
@@ -127,10 +125,13 @@ class LeggedEnv(VecEnv):
         """(P, 2) height-scan sample points in the base's yaw frame."""
 
         self._check_obs_terms()
-        self.reward_weights = dict(self.task_cfg.rewards)
-        unknown = sorted(set(self.reward_weights) - set(self.reward_functions))
+        unknown = sorted(set(self.task_cfg.rewards) - set(self.reward_functions))
         if unknown:
             raise UserError(f"unknown reward terms {unknown} (known: {sorted(self.reward_functions)})")
+        # A weight of 0 switches a term off: it is not computed at all.
+        self.reward_weights = {k: w for k, w in self.task_cfg.rewards.items() if w != 0.0}
+        self.terminations = torch.zeros(self.num_envs, dtype=torch.bool)
+        """(num_envs,) bool: envs that terminated (fell or exploded) this step; reward terms read it."""
         self.episode_sums = {k: torch.zeros(self.num_envs, dtype=torch.float64) for k in self.reward_weights}
         self.exploded_total = 0
         self.history: ObservationHistory | None = None
@@ -141,6 +142,10 @@ class LeggedEnv(VecEnv):
             self.history.push(frame)
 
     # ----- what a task may override -----
+    def make_command(self) -> CommandTerm:
+        """The task's command term (velocity commands, a motion reference, ...)."""
+        raise NotImplementedError(f"{type(self).__name__} must say which command term it uses")
+
     def sensors(self) -> list[SensorRequest]:
         """Sensors added at build time: foot contact, position and velocity; undesired contacts."""
         robot = self.robot_cfg
@@ -182,6 +187,35 @@ class LeggedEnv(VecEnv):
     @property
     def base_quat(self) -> torch.Tensor:
         return self.qpos[:, self.root_qpos + 3 : self.root_qpos + 7]
+
+    @property
+    def base_ang_vel(self) -> torch.Tensor:
+        """(num_envs, 3) base angular velocity in the base frame (a free joint's qvel is local)."""
+        return self.qvel[:, self.root_dof + 3 : self.root_dof + 6]
+
+    @property
+    def episode_time_s(self) -> torch.Tensor:
+        """(num_envs,) seconds since each env's episode started."""
+        return self.episode_length_buf.double() * self.control_dt_s
+
+    @property
+    def gait_period_s(self) -> float:
+        return self.task_cfg.gait_period_s
+
+    @property
+    def velocity_command(self) -> torch.Tensor:
+        """(num_envs, 3) the velocity command (vx, vy, yaw rate), for velocity tasks."""
+        return self.commands.command
+
+    @property
+    def motion(self):
+        """The motion reference at the current step, for trackers (see the shared motion terms)."""
+        return self.commands
+
+    @property
+    def fell(self) -> torch.Tensor:
+        """(num_envs,) bool: envs that terminated by the task's own test this step (not exploded)."""
+        return self._fell
 
     @property
     def projected_gravity(self) -> torch.Tensor:
@@ -245,8 +279,7 @@ class LeggedEnv(VecEnv):
     @property
     def gait_phase(self) -> torch.Tensor:
         """(num_envs,) position in the stride clock, in [0, 1)."""
-        t = self.episode_length_buf.double() * self.control_dt_s
-        return torch.remainder(t / self.task_cfg.gait_period_s, 1.0)
+        return torch.remainder(self.episode_time_s / self.task_cfg.gait_period_s, 1.0)
 
     # ----- VecEnv -----
     def get_observations(self) -> TensorDict:
@@ -254,11 +287,15 @@ class LeggedEnv(VecEnv):
         (N, H * frame, oldest first), `estimator_target` and `teacher`."""
         return self._observations(self._observe(self.task_cfg.policy_obs, noise=self.add_noise))
 
-    def _observations(self, policy: torch.Tensor) -> TensorDict:
+    def _observations(self, policy: torch.Tensor, final: bool = False) -> TensorDict:
+        """The observation groups around `policy`. `final`: a terminal observation, whose history
+        group includes the frame `policy` though it is never pushed."""
         task = self.task_cfg
         groups = {"policy": policy, "critic": self._observe(task.critic_obs, noise=False)}
         if self.history is not None:
-            groups["policy_history"] = self.history.flat()
+            groups["policy_history"] = self.history.peek(policy) if final else self.history.flat()
+        for name, terms in task.observation_groups.items():
+            groups[name] = self._observe(terms, noise=False)
         if task.estimator_obs:
             groups["estimator_target"] = self._observe(task.estimator_obs, noise=False)
         if task.teacher_obs:  # the teacher labels states as it saw them in training, noise-free
@@ -277,7 +314,9 @@ class LeggedEnv(VecEnv):
 
         exploded = self._exploded()
         terminated = self.terminated() | exploded
-        time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated
+        self.terminations = terminated
+        time_outs = (self.episode_length_buf >= self.max_episode_length) | self.commands.finished()
+        time_outs &= ~terminated
         reward = self._reward(terminated & ~exploded, exploded)
         self.last_action = self.action.clone()
         self.commands.step()
@@ -287,6 +326,13 @@ class LeggedEnv(VecEnv):
         extras: dict = {"time_outs": time_outs.float(), "log": {}}
         done_ids = done.nonzero().squeeze(-1)
         if len(done_ids) > 0:
+            # The true last observation of the ended episodes, before their reset overwrites it:
+            # what an off-policy learner bootstraps from at a timeout (gymnasium's `final_obs`).
+            # Noise-free, so recording it draws nothing from the env's random stream.
+            extras["final_observation"] = self._observations(
+                self._observe(self.task_cfg.policy_obs, noise=False), final=True
+            )[done_ids]
+            extras["final_observation_ids"] = done_ids
             extras["log"] = self._episode_log(done_ids, terminated, exploded)
             self._reset(done_ids)
         compile_s = getattr(self.backend, "compile_time_s", None)
@@ -298,24 +344,40 @@ class LeggedEnv(VecEnv):
         return self._observations(policy), reward.float(), done.float(), extras
 
     # ----- internals -----
+    @property
+    def observation_terms(self) -> dict[str, ObservationFn]:
+        """Every term this env can compute: the shared deployable ones, the env's privileged truths
+        and the task's own."""
+        return {**obs_terms.ALL_TERMS, **self.observation_functions}
+
     def _check_obs_terms(self) -> None:
         task = self.task_cfg
+        known = self.observation_terms
+        groups = {"policy_obs": task.policy_obs, "critic_obs": task.critic_obs}
+        groups |= {"estimator_obs": task.estimator_obs, "teacher_obs": task.teacher_obs}
+        groups |= {f"observation_groups.{k}": v for k, v in task.observation_groups.items()}
+        for group, terms in groups.items():
+            for term in terms:
+                if term.name not in known:
+                    raise UserError(f"unknown observation term '{term.name}' in task.{group}")
+                kind = obs_terms.command_kind_of(term.name)
+                if kind is not None and kind != self.commands.kind:
+                    raise UserError(
+                        f"observation term '{term.name}' reads a {kind} command;"
+                        f" this task's command is {self.commands.kind}"
+                    )
         for term in task.policy_obs:
-            if term.name not in obs_terms.ALL_TERMS:
-                raise UserError(f"unknown observation term '{term.name}'")
             if term.name not in obs_terms.DEPLOYABLE and not task.privileged_policy:
                 raise UserError(
                     f"policy observation '{term.name}' is not deployable on a real robot"
                     " (a teacher task sets task.privileged_policy=true)"
                 )
-        for term in [*task.critic_obs, *task.estimator_obs, *task.teacher_obs]:
-            if term.name not in obs_terms.ALL_TERMS:
-                raise UserError(f"unknown observation term '{term.name}'")
 
     def _observe(self, terms: list[ObsTerm], noise: bool) -> torch.Tensor:
+        terms_by_name = self.observation_terms
         parts = []
         for term in terms:
-            value = obs_terms.ALL_TERMS[term.name](self)
+            value = terms_by_name[term.name](self)
             if noise and term.noise > 0:
                 u = torch.rand(value.shape, generator=self.generator, dtype=torch.float64)
                 value = value + (2.0 * u - 1.0) * term.noise
@@ -325,7 +387,7 @@ class LeggedEnv(VecEnv):
     def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
         self._fell = fell
         total = torch.zeros(self.num_envs, dtype=torch.float64)
-        for name, weight in self.reward_weights.items():
+        for name, weight in self.reward_weights.items():  # weight-0 terms are not in here
             term = self.reward_functions[name](self) * weight * self.control_dt_s
             term = torch.where(exploded, 0.0, term)  # an exploded state's terms are garbage, not signal
             self.episode_sums[name] += term
@@ -372,13 +434,21 @@ class LeggedEnv(VecEnv):
         self._reset(torch.arange(self.num_envs))
 
     def _reset(self, ids: torch.Tensor) -> None:
-        """Reset envs to the default pose at a random heading, with small joint and velocity noise."""
+        """Reset envs `ids` to the state their command asks for (a tracker's reference) or else to
+        the default pose; then reset every per-env buffer, the stateful reward terms and the command."""
+        self.terrain.update_curriculum(
+            ids, self.base_pos[ids, :2], self.commands.planar_velocity(ids), self.task_cfg.episode_length_s
+        )
+        state = self.commands.reset_state(ids)
+        qpos, qvel = state if state is not None else self.default_reset_state(ids)
+        self.reset_to_state(ids, qpos, qvel)
+        self.commands.reset(ids)
+
+    def default_reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(qpos, qvel) of the default pose at a random heading, with small joint and velocity noise."""
         n = len(ids)
         robot, task = self.robot_cfg, self.task_cfg
         g = self.generator
-        self.terrain.update_curriculum(
-            ids, self.base_pos[ids, :2], self.commands.command[ids, :2], self.task_cfg.episode_length_s
-        )
         qpos = torch.from_numpy(home_qpos(self.model)).repeat(n, 1)
         origin = self.terrain.spawn_points(ids)
         qpos[:, self.root_qpos : self.root_qpos + 3] = origin + torch.tensor(
@@ -393,6 +463,11 @@ class LeggedEnv(VecEnv):
         qvel = torch.zeros(n, self.model.nv, dtype=torch.float64)
         base_noise = (torch.rand(n, 6, generator=g, dtype=torch.float64) * 2 - 1) * task.reset_base_vel_noise
         qvel[:, self.root_dof : self.root_dof + 6] = base_noise
+        return qpos, qvel
+
+    def reset_to_state(self, ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """Put envs `ids` in physics state (qpos, qvel), (len(ids), nq) and (len(ids), nv), and start
+        their episodes there: motor targets at the default pose, buffers and reward terms reset."""
         self.backend.reset_to(ids.numpy(), qpos.numpy(), qvel.numpy())
         self.views.refresh()
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
@@ -405,7 +480,10 @@ class LeggedEnv(VecEnv):
         self.prev_joint_vel[ids] = 0.0
         self.feet_air_time[ids] = 0.0
         self.episode_length_buf[ids] = 0
-        self.commands.resample(ids)
+        for name in self.reward_weights:
+            term = self.reward_functions[name]
+            if hasattr(term, "reset"):
+                term.reset(ids)
 
 
 def prepare_robot_model(

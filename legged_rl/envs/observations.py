@@ -1,8 +1,9 @@
-"""Observation terms: pure functions of a LeggedEnv returning (num_envs, size) float64 tensors.
+"""Observation terms of the env: the shared deployable ones and the env's privileged truths.
 
-The deployable terms have numpy twins in `legged_rl.eval.observations` with the same names; the
-sim2sim evaluator builds its observation from those and the ONNX contract alone, and a test checks
-both give the same vector for the same state.
+Deployable terms are written once in `legged_rl.terms.observations` and run here on the env's
+torch tensors (the env is their state) and in the evaluator on numpy. The privileged terms below
+are simulator truths for the critic and for teachers only; each is a pure function of a LeggedEnv
+returning a (num_envs, size) float64 tensor.
 """
 
 from __future__ import annotations
@@ -13,45 +14,23 @@ from typing import TYPE_CHECKING
 import torch
 
 from legged_rl.envs.math import rotate_inverse, yaw_angle
+from legged_rl.terms.observations import TERMS, ObservationTerm
 
 if TYPE_CHECKING:
     from legged_rl.envs.legged_env import LeggedEnv
 
-
-def base_ang_vel(env: LeggedEnv) -> torch.Tensor:
-    # A free joint's angular velocity is already in the body frame: what a base-mounted gyro reads.
-    return env.qvel[:, env.root_dof + 3 : env.root_dof + 6]
+# The shared deployable terms, by name, for callers that use one directly (reward terms, tests).
+base_ang_vel = TERMS["base_ang_vel"]
+projected_gravity = TERMS["projected_gravity"]
+velocity_command = TERMS["velocity_command"]
+joint_pos_rel = TERMS["joint_pos_rel"]
+joint_vel = TERMS["joint_vel"]
+last_action = TERMS["last_action"]
+gait_phase = TERMS["gait_phase"]
 
 
 def base_lin_vel(env: LeggedEnv) -> torch.Tensor:
     return rotate_inverse(env.base_quat, env.qvel[:, env.root_dof : env.root_dof + 3])
-
-
-def projected_gravity(env: LeggedEnv) -> torch.Tensor:
-    return env.projected_gravity
-
-
-def velocity_command(env: LeggedEnv) -> torch.Tensor:
-    return env.commands.command
-
-
-def joint_pos_rel(env: LeggedEnv) -> torch.Tensor:
-    return env.joint_pos - env.default_joint_pos
-
-
-def joint_vel(env: LeggedEnv) -> torch.Tensor:
-    return env.joint_vel
-
-
-def last_action(env: LeggedEnv) -> torch.Tensor:
-    return env.last_action
-
-
-def gait_phase(env: LeggedEnv) -> torch.Tensor:
-    # The stride clock as (sin, cos): a humanoid policy times its steps by it. Deployable: the robot
-    # keeps the same clock from its own control-step count.
-    angle = 2.0 * torch.pi * env.gait_phase
-    return torch.stack([torch.sin(angle), torch.cos(angle)], dim=-1)
 
 
 def foot_contact(env: LeggedEnv) -> torch.Tensor:
@@ -90,16 +69,8 @@ def motor_strength(env: LeggedEnv) -> torch.Tensor:
     return torch.cat([env.physics_params["kp_scale"], env.physics_params["kd_scale"]], dim=-1)
 
 
-DEPLOYABLE: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {
-    "base_ang_vel": base_ang_vel,
-    "projected_gravity": projected_gravity,
-    "velocity_command": velocity_command,
-    "joint_pos_rel": joint_pos_rel,
-    "joint_vel": joint_vel,
-    "last_action": last_action,
-    "gait_phase": gait_phase,
-}
-"""Terms a real robot can measure; only these may appear in the `policy` group."""
+DEPLOYABLE: dict[str, ObservationTerm] = TERMS
+"""Terms a real robot can measure (or is commanded with); only these may appear in the `policy` group."""
 
 PRIVILEGED: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {
     "base_lin_vel": base_lin_vel,
@@ -113,4 +84,10 @@ PRIVILEGED: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {
 }
 """Simulator truths for the critic (and teachers) only."""
 
-ALL_TERMS = {**DEPLOYABLE, **PRIVILEGED}
+ALL_TERMS: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {**DEPLOYABLE, **PRIVILEGED}
+
+
+def command_kind_of(name: str) -> str | None:
+    """The command kind a term needs ("velocity", "motion"), or None when any task may use it."""
+    term = DEPLOYABLE.get(name)
+    return term.command if term is not None else None

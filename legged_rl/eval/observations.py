@@ -1,26 +1,26 @@
-"""Numpy twins of the observation terms, for one MuJoCo MjData (no torch).
+"""Observation terms for one MuJoCo MjData (no torch).
 
-Same names and meanings as `legged_rl.envs.observations`: every deployable term, and the privileged
-ones a teacher policy reads (so a teacher can be scored in sim2sim too); tests hold them equal.
+The deployable terms are the training env's own (`legged_rl.terms.observations`, run here on
+numpy); the privileged ones a teacher reads (so a teacher can be scored in sim2sim too) are numpy
+twins of the env's; tests hold them all equal.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-
-def rotate_inverse(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """Express a world-frame vector in the frame of unit quaternion `quat` (w, x, y, z)."""
-    w, u = quat[0], quat[1:]
-    return vec * (2.0 * w * w - 1.0) - 2.0 * w * np.cross(u, vec) + 2.0 * u * np.dot(u, vec)
+from legged_rl.terms import observations as shared
+from legged_rl.terms.observations import rotate_inverse
 
 
 @dataclass
 class RobotState:
-    """What the deployable terms read: root pose/velocity, mapped joints, command, last action."""
+    """One robot's state as the shared terms read it (see `legged_rl.terms.observations`): root
+    pose/velocity, mapped joints, the command or motion reference, last action, episode time."""
 
     qpos: np.ndarray
     qvel: np.ndarray
@@ -34,6 +34,8 @@ class RobotState:
     time_s: float = 0.0
     """Time since the episode started (the stride clock counts from it)."""
     gait_period_s: float = 1.0
+    motion: Any = None
+    """A tracker's motion reference at this step (attributes as the shared motion terms read them)."""
     # What a privileged (teacher) policy also reads; None for a deployable policy.
     foot_forces: np.ndarray | None = None
     """Normal contact force on each foot body, N."""
@@ -48,45 +50,30 @@ class RobotState:
     def base_quat(self) -> np.ndarray:
         return self.qpos[self.root_qpos + 3 : self.root_qpos + 7]
 
+    @property
+    def base_ang_vel(self) -> np.ndarray:
+        return self.qvel[self.root_dof + 3 : self.root_dof + 6]
 
-def base_ang_vel(s: RobotState) -> np.ndarray:
-    return s.qvel[s.root_dof + 3 : s.root_dof + 6]
+    @property
+    def joint_pos(self) -> np.ndarray:
+        return self.qpos[self.joint_qpos_adr]
 
+    @property
+    def joint_vel(self) -> np.ndarray:
+        return self.qvel[self.joint_dof_adr]
 
-def projected_gravity(s: RobotState) -> np.ndarray:
-    return rotate_inverse(s.base_quat, np.array([0.0, 0.0, -1.0]))
+    @property
+    def velocity_command(self) -> np.ndarray:
+        return self.command
 
-
-def velocity_command(s: RobotState) -> np.ndarray:
-    return s.command
-
-
-def joint_pos_rel(s: RobotState) -> np.ndarray:
-    return s.qpos[s.joint_qpos_adr] - s.default_joint_pos
-
-
-def joint_vel(s: RobotState) -> np.ndarray:
-    return s.qvel[s.joint_dof_adr]
-
-
-def last_action(s: RobotState) -> np.ndarray:
-    return s.last_action
+    @property
+    def episode_time_s(self) -> np.ndarray:
+        return np.asarray(self.time_s, dtype=np.float64)
 
 
-def gait_phase(s: RobotState) -> np.ndarray:
-    angle = 2.0 * np.pi * np.remainder(s.time_s / s.gait_period_s, 1.0)
-    return np.array([np.sin(angle), np.cos(angle)])
-
-
-TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
-    "base_ang_vel": base_ang_vel,
-    "projected_gravity": projected_gravity,
-    "velocity_command": velocity_command,
-    "joint_pos_rel": joint_pos_rel,
-    "joint_vel": joint_vel,
-    "last_action": last_action,
-    "gait_phase": gait_phase,
-}
+TERMS: dict[str, Callable[[RobotState], np.ndarray]] = dict(shared.TERMS)
+"""The deployable terms, shared with the training env."""
+projected_gravity = shared.projected_gravity
 
 
 def base_lin_vel(s: RobotState) -> np.ndarray:

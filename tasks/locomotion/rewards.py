@@ -84,7 +84,7 @@ def feet_clearance(env: LeggedEnv) -> torch.Tensor:
 
 def alive(env: LeggedEnv) -> torch.Tensor:
     # A small bonus per step not fallen.
-    return (~env._fell).double()
+    return (~env.fell).double()
 
 
 def undesired_contacts(env: LeggedEnv) -> torch.Tensor:
@@ -131,4 +131,4 @@ def joint_deviation(env: LeggedEnv) -> torch.Tensor:
 
 def termination(env: LeggedEnv) -> torch.Tensor:
     # Falling ends the episode early; timeouts are not penalised.
-    return env._fell.double()
+    return env.fell.double()

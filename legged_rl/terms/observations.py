@@ -1,0 +1,186 @@
+"""Deployable observation terms, written once for the torch env and the numpy evaluator.
+
+Each term is a pure function of a *state*: an object with the attributes below, as torch tensors
+with a leading env dimension (the env itself) or as numpy arrays of one robot (the evaluator's
+`RobotState`). Terms index with `[..., i]` and take their array functions from the arguments'
+own namespace (`array_api_compat`), so the same line runs on both; a test holds the two equal.
+
+State attributes a term may read:
+  base_quat (..., 4) w x y z, world;  base_ang_vel (..., 3) body frame (what a base gyro reads);
+  joint_pos, joint_vel, default_joint_pos, last_action (..., J);  episode_time_s (...,);
+  gait_period_s (float);  velocity_command (..., 3) for velocity tasks;
+  motion: the motion reference for trackers, with ref_joint_pos, ref_joint_vel (..., J),
+  ref_anchor_pos_w (..., 3), ref_anchor_quat_w (..., 4), robot_anchor_pos_w, robot_anchor_quat_w.
+
+A task family adds a deployable term here with `@observation_term(kind)`: the env, the exporter,
+the evaluator and the lockstep test all find it through `TERMS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from array_api_compat import array_namespace
+
+KINDS = ("proprioceptive", "exteroceptive", "command", "privileged")
+"""What a term measures: the robot's own sensors, its view of the world, the operator's or the
+reference's command, or simulator truth (critic and teachers only)."""
+
+
+@dataclass(frozen=True)
+class ObservationTerm:
+    name: str
+    fn: Callable[[Any], Any]
+    kind: str
+    command: str | None = None
+    """The command kind whose state the term reads ("velocity", "motion"), or None for any."""
+
+    def __call__(self, state: Any) -> Any:
+        return self.fn(state)
+
+    @property
+    def deployable(self) -> bool:
+        return self.kind != "privileged"
+
+
+TERMS: dict[str, ObservationTerm] = {}
+"""Every deployable term by name."""
+
+
+def observation_term(kind: str, command: str | None = None) -> Callable:
+    """Register the decorated function as the deployable term of its name."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown observation kind '{kind}' (known: {KINDS})")
+
+    def register(fn: Callable) -> Callable:
+        TERMS[fn.__name__] = ObservationTerm(fn.__name__, fn, kind, command)
+        return fn
+
+    return register
+
+
+# ----- array helpers (w, x, y, z quaternions; any leading shape) -----
+def rotate_inverse(quat, vec):
+    """Express world-frame vectors `vec` (..., 3) in the frame of unit quaternions `quat` (..., 4)."""
+    xp = array_namespace(quat, vec)
+    w, u = quat[..., :1], quat[..., 1:]
+    return (
+        vec * (2.0 * w * w - 1.0)
+        - 2.0 * w * _cross(xp, u, vec)
+        + 2.0 * u * xp.sum(u * vec, axis=-1, keepdims=True)
+    )
+
+
+def quat_conjugate(q):
+    xp = array_namespace(q)
+    return xp.concat([q[..., :1], -q[..., 1:]], axis=-1)
+
+
+def quat_multiply(a, b):
+    """Hamilton product a ⊗ b of (..., 4) quaternions."""
+    xp = array_namespace(a, b)
+    aw, ax, ay, az = (a[..., i] for i in range(4))
+    bw, bx, by, bz = (b[..., i] for i in range(4))
+    return xp.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def rotation_matrix_first_two_columns(q):
+    """(..., 6): the first two columns of the rotation matrix of `q`, a continuous orientation code."""
+    xp = array_namespace(q)
+    w, x, y, z = (q[..., i] for i in range(4))
+    return xp.stack(
+        [
+            1 - 2 * (y * y + z * z),
+            2 * (x * y + w * z),
+            2 * (x * z - w * y),
+            2 * (x * y - w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z + w * x),
+        ],
+        axis=-1,
+    )
+
+
+def _cross(xp, a, b):
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return xp.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+# ----- proprioceptive -----
+@observation_term("proprioceptive")
+def base_ang_vel(s):
+    # A free joint's angular velocity is already in the body frame: what a base-mounted gyro reads.
+    return s.base_ang_vel
+
+
+@observation_term("proprioceptive")
+def projected_gravity(s):
+    xp = array_namespace(s.base_quat)
+    down = xp.zeros_like(s.base_quat[..., 1:])
+    down[..., 2] = -1.0
+    return rotate_inverse(s.base_quat, down)
+
+
+@observation_term("proprioceptive")
+def joint_pos_rel(s):
+    return s.joint_pos - s.default_joint_pos
+
+
+@observation_term("proprioceptive")
+def joint_vel(s):
+    return s.joint_vel
+
+
+@observation_term("proprioceptive")
+def last_action(s):
+    # The raw network output of the previous control step, before clipping and latency.
+    return s.last_action
+
+
+@observation_term("proprioceptive")
+def gait_phase(s):
+    # The stride clock as (sin, cos), counted from the episode's start: a humanoid times its steps
+    # by it, and the robot keeps the same clock from its own control-step count.
+    xp = array_namespace(s.episode_time_s)
+    angle = 2.0 * xp.pi * ((s.episode_time_s / s.gait_period_s) % 1.0)
+    return xp.stack([xp.sin(angle), xp.cos(angle)], axis=-1)
+
+
+# ----- commands -----
+@observation_term("command", command="velocity")
+def velocity_command(s):
+    return s.velocity_command
+
+
+@observation_term("command", command="motion")
+def motion_command(s):
+    """The reference's joint positions then joint velocities at the current time (BeyondMimic)."""
+    m = s.motion
+    xp = array_namespace(m.ref_joint_pos)
+    return xp.concat([m.ref_joint_pos, m.ref_joint_vel], axis=-1)
+
+
+@observation_term("command", command="motion")
+def motion_anchor_pos_b(s):
+    """Where the reference's anchor body is, in the robot anchor's frame (needs a position estimate)."""
+    m = s.motion
+    return rotate_inverse(m.robot_anchor_quat_w, m.ref_anchor_pos_w - m.robot_anchor_pos_w)
+
+
+@observation_term("command", command="motion")
+def motion_anchor_ori_b(s):
+    """The reference anchor's orientation in the robot anchor's frame, as two rotation-matrix columns."""
+    m = s.motion
+    relative = quat_multiply(quat_conjugate(m.robot_anchor_quat_w), m.ref_anchor_quat_w)
+    return rotation_matrix_first_two_columns(relative)

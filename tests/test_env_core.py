@@ -1,0 +1,126 @@
+"""The env core as every family uses it: command terms, reset to a state, final observations,
+terminations as public state, stateful and switched-off reward terms, per-family schemas."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from conftest import small_config
+
+from legged_rl.compose import UserError, compose_config
+from legged_rl.config import ObsTerm, VelocityTaskConfig
+from legged_rl.train import make_env
+
+
+def test_reset_to_a_given_state_puts_exactly_that_state_in_the_sim(cfg) -> None:
+    env = make_env(cfg)
+    ids = torch.tensor([1, 3])
+    qpos = env.qpos[ids].clone()
+    qpos[:, 0] += torch.tensor([0.5, -0.25])  # move the bases
+    qpos[:, env.qpos_idx] += 0.05
+    qvel = torch.zeros(2, env.model.nv, dtype=torch.float64)
+    qvel[:, env.root_dof] = 0.3
+    env.episode_length_buf[ids] = 7
+    env.reset_to_state(ids, qpos, qvel)
+    torch.testing.assert_close(env.qpos[ids], qpos)
+    torch.testing.assert_close(env.qvel[ids], qvel)
+    assert env.episode_length_buf[ids].tolist() == [0, 0]
+
+
+def test_step_returns_the_true_final_observation_of_ended_envs(cfg) -> None:
+    env = make_env(cfg)
+    env.add_noise = False
+    env.max_episode_length = 3  # every env times out at step 3
+    actions = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(2):
+        env.step(actions)
+    ended = []  # the state the episodes ended in, seen just before the env resets them
+    reset = env._reset
+    env._reset = lambda ids: (ended.append(env.qpos.clone()), reset(ids))[1]
+    obs, _, dones, extras = env.step(actions)
+    before_reset = ended[0]
+    assert dones.all()
+    final = extras["final_observation"]
+    ids = extras["final_observation_ids"]
+    assert torch.equal(ids, torch.arange(env.num_envs))
+    # The returned observation is of the new episodes; the final one differs from it and matches
+    # the state the episodes ended in (their bases had moved away from the reset pose).
+    assert not torch.allclose(final["policy"], obs["policy"])
+    assert not torch.allclose(before_reset, env.qpos)
+    joint_pos_rel = final["critic"][:, 3 + 3 + 3 + 3 : 3 + 3 + 3 + 3 + env.num_actions]
+    expected = (before_reset[:, env.qpos_idx] - env.default_joint_pos).float()
+    torch.testing.assert_close(joint_pos_rel, expected * 1.0, atol=1e-6, rtol=0)
+
+
+def test_terminations_are_public_and_reward_terms_read_them(cfg) -> None:
+    env = make_env(cfg)
+    env.qpos[:, 2] = 0.0  # every base on the floor: a fall
+    _, _, dones, _ = env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert dones.all()
+    assert env.terminations.all() and env.fell.all()
+
+
+class _CountingTerm:
+    """A stateful reward term: counts steps since its env's reset; records the resets it saw."""
+
+    def __init__(self) -> None:
+        self.count: torch.Tensor | None = None
+        self.resets: list[list[int]] = []
+
+    def __call__(self, env) -> torch.Tensor:
+        if self.count is None:
+            self.count = torch.zeros(env.num_envs, dtype=torch.float64)
+        self.count += 1
+        return self.count.clone()
+
+    def reset(self, ids: torch.Tensor) -> None:
+        self.resets.append(ids.tolist())
+        if self.count is not None:
+            self.count[ids] = 0.0
+
+
+def test_stateful_reward_terms_reset_with_their_envs_and_weight_zero_terms_are_not_computed() -> None:
+    from tasks.locomotion.velocity import VelocityTask
+
+    counting = _CountingTerm()
+    calls = []
+
+    class Task(VelocityTask):
+        reward_functions = {
+            **VelocityTask.reward_functions,
+            "counting": counting,
+            "never": lambda env: calls.append(1) or torch.zeros(env.num_envs),
+        }
+
+    cfg = small_config()
+    cfg.task.rewards = {"counting": 1.0, "never": 0.0}
+    env = Task(cfg)
+    actions = torch.zeros(env.num_envs, env.num_actions)
+    env.step(actions)
+    env.step(actions)
+    assert counting.count.tolist() == [2.0] * env.num_envs
+    env._reset(torch.tensor([0, 5]))
+    assert counting.resets[-1] == [0, 5]
+    assert counting.count[[0, 5]].tolist() == [0.0, 0.0] and counting.count[1] == 2.0
+    assert calls == [], "a weight-0 term was computed"
+    assert "never" not in env.episode_sums
+
+
+def test_each_family_has_its_own_schema_and_an_unknown_key_is_a_one_line_error() -> None:
+    cfg = compose_config([])
+    assert isinstance(cfg.task, VelocityTaskConfig) and cfg.task.family == "velocity"
+    with pytest.raises(UserError, match="not in 'VelocityTaskConfig'"):
+        compose_config(["task.no_such_knob=1"])
+
+
+def test_a_term_of_another_command_kind_is_refused(cfg) -> None:
+    cfg.task.policy_obs = [*cfg.task.policy_obs, ObsTerm(name="motion_command")]
+    with pytest.raises(UserError, match="reads a motion command"):
+        make_env(cfg)
+
+
+def test_further_observation_groups_come_from_config(cfg) -> None:
+    cfg.task.observation_groups = {"reference": [ObsTerm(name="joint_pos_rel"), ObsTerm(name="base_ang_vel")]}
+    env = make_env(cfg)
+    obs = env.get_observations()
+    assert obs["reference"].shape == (env.num_envs, env.num_actions + 3)
