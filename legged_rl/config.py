@@ -61,6 +61,8 @@ class RobotConfig:
     """Torque limit per joint, N·m."""
     action_scale: float = 0.25
     """Joint target = default_joint_pos + action_scale * action (rad)."""
+    joint_action_scale: list[float] = field(default_factory=list)
+    """One action scale per joint (the armature rule's 0.25·τ_max/kp); when set, replaces action_scale."""
     imu_site: str = "imu"
     foot_sites: list[str] = field(default_factory=list)
     """One site per foot, at the sole: foot position and velocity (height, slip) are read there."""
@@ -87,6 +89,10 @@ class RobotConfig:
     """A base below this height counts as a fall."""
     max_tilt_rad: float = 1.0
     """A base tilted further than this from upright counts as a fall."""
+
+    def action_scales(self) -> list[float]:
+        """The action scale of each joint, in joint_names order."""
+        return list(self.joint_action_scale) or [self.action_scale] * len(self.joint_names)
 
 
 @dataclass
@@ -266,7 +272,56 @@ class TrainConfig:
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
 
 
-TASK_SCHEMAS: dict[str, type[TaskConfig]] = {"velocity": VelocityTaskConfig}
+@dataclass
+class MotionConfig:
+    """The reference motion a tracker follows and how episodes start on it."""
+
+    clip: str = MISSING
+    """Clip file: our NPZ, a G1 Moves CSV, or the dataset's NPZ; relative paths are looked up in
+    the repository, then in the motion data folder (LEGGED_RL_MOTION_DIR)."""
+    anchor_body: str = "torso_link"
+    """The body whose pose the policy is told the reference's error in (BeyondMimic: the torso)."""
+    body_names: list[str] = field(default_factory=list)
+    """Bodies whose pose and velocity the rewards and the critic track."""
+    end_effector_bodies: list[str] = field(default_factory=list)
+    """Bodies whose height deviation ends an episode (feet, hands)."""
+    start: str = "adaptive"
+    """Where episodes start: "adaptive" (reference-state init, hard segments more often),
+    "uniform" (reference-state init at uniform times) or "start" (always the clip's first frame)."""
+    bin_s: float = 1.0
+    """Width of the adaptive sampler's bins, seconds of motion."""
+    sampler_alpha: float = 0.001
+    sampler_uniform_share: float = 0.1
+    sampler_kernel_lambda: float = 0.8
+    sampler_kernel_size: int = 3
+    init_joint_noise_rad: float = 0.05
+    """Half-width of uniform noise on the reference joint angles at a reset."""
+    init_base_vel_noise: float = 0.1
+    """Half-width of uniform noise on the reference base velocity at a reset (m/s, rad/s)."""
+
+
+@dataclass
+class TrackingTaskConfig(TaskConfig):
+    """Motion tracking (DeepMimic / BeyondMimic): follow one reference clip."""
+
+    family: str = "tracking"
+    episode_length_s: float = 10.0
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    anchor_pos_sigma_m: float = 0.3
+    anchor_ori_sigma_rad: float = 0.4
+    body_pos_sigma_m: float = 0.3
+    body_ori_sigma_rad: float = 0.4
+    body_lin_vel_sigma: float = 1.0
+    body_ang_vel_sigma: float = 3.14
+    anchor_height_limit_m: float = 0.25
+    """An episode ends when the anchor's height is off the reference's by more than this."""
+    anchor_gravity_limit: float = 0.8
+    """... or the z components of the anchors' projected gravity differ by more than this."""
+    end_effector_height_limit_m: float = 0.25
+    """... or any end effector's height is off the reference's by more than this."""
+
+
+TASK_SCHEMAS: dict[str, type[TaskConfig]] = {"velocity": VelocityTaskConfig, "tracking": TrackingTaskConfig}
 """Each task family's typed schema, by `TaskConfig.family`."""
 
 

@@ -99,7 +99,7 @@ class LeggedEnv(VecEnv):
         self._qpos_sel, self._dof_sel = _as_slice(self.qpos_idx), _as_slice(self.dof_idx)
         self.act_idx = torch.as_tensor(self.joints.actuator_ids)
         self.default_joint_pos = torch.tensor(robot.default_joint_pos, dtype=torch.float64)
-        self.action_scale = robot.action_scale
+        self.action_scale = torch.tensor(robot.action_scales(), dtype=torch.float64)
         self.action = torch.zeros(self.num_envs, n, dtype=torch.float64)
         self.last_action = torch.zeros_like(self.action)
         self.prev_joint_vel = torch.zeros_like(self.action)

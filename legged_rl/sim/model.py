@@ -61,6 +61,13 @@ _SITE_SENSORS = {
     "framepos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
     "framelinvel": mujoco.mjtSensor.mjSENS_FRAMELINVEL,
 }
+_BODY_SENSORS = {
+    "body_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
+    "body_quat": mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+    "body_linvel": mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+    "body_angvel": mujoco.mjtSensor.mjSENS_FRAMEANGVEL,
+}
+"""World-frame pose and velocity of a body's frame (its `xpos`/`xquat`): what motion clips record."""
 _CONTACT_FOUND = 1  # contact sensor intprm[0]: bit field of the data to report; bit 0 = "found"
 
 
@@ -141,8 +148,15 @@ def add_sensor(spec: mujoco.MjSpec, req: SensorRequest, where: str) -> None:
         )
         sensor.intprm[0], sensor.intprm[1], sensor.intprm[2] = _CONTACT_FOUND, 0, 1  # no reduction, 1 slot
         return
+    if req.kind in _BODY_SENSORS:
+        if req.obj not in {b.name for b in spec.bodies}:
+            raise ModelError(f"{where}: the task needs body '{req.obj}', which the model lacks")
+        spec.add_sensor(
+            name=req.name, type=_BODY_SENSORS[req.kind], objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=req.obj
+        )
+        return
     if req.kind not in _SITE_SENSORS:
-        known = sorted([*_SITE_SENSORS, "body_touch", "self_contact"])
+        known = sorted([*_SITE_SENSORS, *_BODY_SENSORS, "body_touch", "self_contact"])
         raise ModelError(f"unknown sensor kind '{req.kind}' (known: {known})")
     if req.obj not in {s.name for s in spec.sites}:
         raise ModelError(f"{where}: the task needs site '{req.obj}', which the model lacks")

@@ -95,16 +95,17 @@ def quat_multiply(a, b):
 
 
 def rotation_matrix_first_two_columns(q):
-    """(..., 6): the first two columns of the rotation matrix of `q`, a continuous orientation code."""
+    """(..., 6): the first two columns of the rotation matrix of `q`, row by row
+    [R00, R01, R10, R11, R20, R21]: a continuous orientation code (identity: 1, 0, 0, 1, 0, 0)."""
     xp = array_namespace(q)
     w, x, y, z = (q[..., i] for i in range(4))
     return xp.stack(
         [
             1 - 2 * (y * y + z * z),
-            2 * (x * y + w * z),
-            2 * (x * z - w * y),
             2 * (x * y - w * z),
+            2 * (x * y + w * z),
             1 - 2 * (x * x + z * z),
+            2 * (x * z - w * y),
             2 * (y * z + w * x),
         ],
         axis=-1,

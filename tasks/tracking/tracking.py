@@ -1,0 +1,357 @@
+"""Motion tracking (DeepMimic / BeyondMimic): follow one reference clip on the G1.
+
+The reference is a command term (`MotionCommand`): it steps through the clip at the control rate,
+starts episodes on the reference (reference-state initialisation, with start phases drawn where
+the policy fails most: `AdaptiveStartSampler`), and says when the clip has run out. Rewards and
+terminations are BeyondMimic's (`tasks.tracking.mdp`); the observation terms the policy reads are
+the shared motion terms (`legged_rl.terms.observations`), so the evaluator computes the same ones.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from legged_rl.compose import UserError
+from legged_rl.config import REPO_ROOT, MotionConfig, TrainConfig
+from legged_rl.envs.commands import CommandTerm
+from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.envs.math import rotate_inverse
+from legged_rl.motion.clip import MotionClip, load_clip
+from legged_rl.motion.data import resolve_motion_path
+from legged_rl.motion.lookup import resample
+from legged_rl.sim.model import SensorRequest
+from tasks.tracking import mdp
+from tasks.tracking.sampling import AdaptiveStartSampler
+
+
+def load_reference(path: str) -> MotionClip:
+    """A clip in any format the project reads: our NPZ, a G1 Moves CSV or the dataset's NPZ.
+    Relative paths are tried against the repository, then the motion data folder."""
+    p = Path(path)
+    if not p.is_absolute() and (REPO_ROOT / p).exists():
+        p = REPO_ROOT / p
+    p = resolve_motion_path(p)
+    if p.suffix == ".csv":
+        from legged_rl.motion.g1_csv import load_g1_csv
+
+        return load_g1_csv(p)
+    try:
+        return load_clip(p)
+    except UserError:
+        from legged_rl.motion.g1_csv import load_g1_npz  # the dataset's own NPZ layout
+
+        return load_g1_npz(p)
+
+
+class MotionCommand(CommandTerm):
+    """The reference at each env's current frame, on the control-rate grid of the clip.
+
+    Attributes the shared motion observation terms read: ref_joint_pos, ref_joint_vel (N, J) in the
+    policy's joint order; ref_anchor_pos_w (N, 3), ref_anchor_quat_w (N, 4); robot_anchor_pos_w,
+    robot_anchor_quat_w (the robot's anchor body now)."""
+
+    kind = "motion"
+
+    def __init__(self, env: TrackingTask, cfg: MotionConfig) -> None:
+        self.env, self.cfg = env, cfg
+        self.num_envs = env.num_envs
+        clip = resample(load_reference(cfg.clip), 1.0 / env.control_dt_s)
+        if clip.num_frames < 2:
+            raise UserError(f"motion clip {cfg.clip} is shorter than two control steps")
+        self.clip = clip
+        missing = sorted(set(env.robot_cfg.joint_names) - set(clip.joint_names))
+        if missing:
+            raise UserError(f"motion clip {cfg.clip} lacks the policy joints {missing}")
+        joints = [clip.joint_names.index(j) for j in env.robot_cfg.joint_names]
+        bodies = env.tracked_bodies
+        unknown = sorted(set(bodies) - set(clip.body_names))
+        if unknown:
+            raise UserError(f"motion clip {cfg.clip} has no bodies {unknown}")
+        body_idx = [clip.body_names.index(b) for b in bodies]
+
+        def tensor(array: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(np.array(array, dtype=np.float64))  # a writable copy
+
+        self.joint_pos = tensor(clip.joint_pos[:, joints])
+        self.joint_vel = tensor(clip.joint_vel[:, joints])
+        self.body_pos = tensor(clip.body_pos[:, body_idx])  # (T, B, 3), B = env.tracked_bodies
+        self.body_quat = tensor(clip.body_quat[:, body_idx])
+        self.body_lin_vel = tensor(clip.body_lin_vel[:, body_idx])
+        self.body_ang_vel = tensor(clip.body_ang_vel[:, body_idx])
+        self.root_pos, self.root_quat = tensor(clip.root_pos), tensor(clip.root_quat)
+        self.root_lin_vel, self.root_ang_vel = tensor(clip.root_lin_vel), tensor(clip.root_ang_vel)
+        self.num_frames = clip.num_frames
+        self.frame = torch.zeros(self.num_envs, dtype=torch.long)
+        self.start_bin = torch.zeros(self.num_envs, dtype=torch.long)
+        self.started = torch.zeros(self.num_envs, dtype=torch.bool)
+        self.span_s = (self.num_frames - 1) * env.control_dt_s
+        bins = AdaptiveStartSampler.bins_for_duration(self.span_s, cfg.bin_s)
+        self.sampler = AdaptiveStartSampler(
+            bins,
+            alpha=cfg.sampler_alpha,
+            uniform_share=cfg.sampler_uniform_share,
+            kernel_lambda=cfg.sampler_kernel_lambda,
+            kernel_size=cfg.sampler_kernel_size,
+            generator=env.generator,
+            mode=cfg.start,
+        )
+
+    # ----- the reference now (what observations and rewards read) -----
+    @property
+    def ref_joint_pos(self) -> torch.Tensor:
+        return self.joint_pos[self.frame]
+
+    @property
+    def ref_joint_vel(self) -> torch.Tensor:
+        return self.joint_vel[self.frame]
+
+    @property
+    def ref_body_pos_w(self) -> torch.Tensor:
+        return self.body_pos[self.frame]
+
+    @property
+    def ref_body_quat_w(self) -> torch.Tensor:
+        return self.body_quat[self.frame]
+
+    @property
+    def ref_anchor_pos_w(self) -> torch.Tensor:
+        return self.body_pos[self.frame, 0]
+
+    @property
+    def ref_anchor_quat_w(self) -> torch.Tensor:
+        return self.body_quat[self.frame, 0]
+
+    @property
+    def robot_anchor_pos_w(self) -> torch.Tensor:
+        return self.env.body_pos_w[:, 0]
+
+    @property
+    def robot_anchor_quat_w(self) -> torch.Tensor:
+        return self.env.body_quat_w[:, 0]
+
+    # ----- CommandTerm -----
+    def step(self) -> None:
+        self.frame = torch.clamp(self.frame + 1, max=self.num_frames - 1)
+
+    def finished(self) -> torch.Tensor:
+        return self.frame >= self.num_frames - 1
+
+    def planar_velocity(self, ids: torch.Tensor) -> torch.Tensor:
+        return rotate_inverse(self.root_quat[self.frame[ids]], self.root_lin_vel[self.frame[ids]])[:, :2]
+
+    def reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reference-state initialisation: the clip's state at a sampled start, with small noise."""
+        ended = ids[self.started[ids]]
+        if len(ended) > 0:  # the episodes that ended here tell the sampler where the policy fails
+            self.sampler.update(self.start_bin[ended], self.env.terminations[ended])
+        n, g, cfg = len(ids), self.env.generator, self.cfg
+        times = self.sampler.sample_times(n, self.span_s)
+        frames = torch.clamp(torch.round(times / self.env.control_dt_s).long(), 0, self.num_frames - 2)
+        self.frame[ids] = frames
+        self.start_bin[ids] = torch.clamp((times / cfg.bin_s).long(), max=self.sampler.num_bins - 1)
+        env = self.env
+        qpos = env.default_reset_state(ids)[0]
+        root = env.root_qpos
+        qpos[:, root : root + 3] = self.root_pos[frames]
+        qpos[:, root + 3 : root + 7] = self.root_quat[frames]
+        noise = (
+            torch.rand(n, env.num_actions, generator=g, dtype=torch.float64) * 2 - 1
+        ) * cfg.init_joint_noise_rad
+        qpos[:, env.qpos_idx] = self.joint_pos[frames] + noise
+        qvel = torch.zeros(n, env.model.nv, dtype=torch.float64)
+        base_noise = (torch.rand(n, 6, generator=g, dtype=torch.float64) * 2 - 1) * cfg.init_base_vel_noise
+        dof = env.root_dof
+        qvel[:, dof : dof + 3] = self.root_lin_vel[frames] + base_noise[:, :3]
+        # A free joint's angular velocity is in the body frame; the clip's is in the world frame.
+        qvel[:, dof + 3 : dof + 6] = rotate_inverse(self.root_quat[frames], self.root_ang_vel[frames])
+        qvel[:, dof + 3 : dof + 6] += base_noise[:, 3:]
+        qvel[:, env.dof_idx] = self.joint_vel[frames]
+        return qpos, qvel
+
+    def reset(self, ids: torch.Tensor) -> None:
+        self.started[ids] = True
+
+    def contract(self) -> dict:
+        """The reference travels inside the exported policy: every frame the evaluator needs."""
+        env = self.env
+        return {
+            "kind": self.kind,
+            "params": {
+                "fps": 1.0 / env.control_dt_s,
+                "anchor_body": env.tracked_bodies[0],
+                "body_names": list(env.tracked_bodies),
+                "end_effector_bodies": list(self.cfg.end_effector_bodies),
+                "anchor_height_limit_m": env.task_cfg.anchor_height_limit_m,
+                "anchor_gravity_limit": env.task_cfg.anchor_gravity_limit,
+                "end_effector_height_limit_m": env.task_cfg.end_effector_height_limit_m,
+                "clip": {
+                    k: self.clip.header.get(k, "") for k in ("source", "licence", "attribution", "made_by")
+                },
+                "reference": {
+                    "root_pos": self.root_pos.tolist(),
+                    "root_quat": self.root_quat.tolist(),
+                    "root_lin_vel": self.root_lin_vel.tolist(),
+                    "root_ang_vel": self.root_ang_vel.tolist(),
+                    "joint_pos": self.joint_pos.tolist(),
+                    "joint_vel": self.joint_vel.tolist(),
+                    "body_pos": self.body_pos.tolist(),
+                    "body_quat": self.body_quat.tolist(),
+                },
+            },
+        }
+
+    def state_dict(self) -> dict:
+        return {"sampler": self.sampler.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sampler.load_state_dict(state["sampler"])
+
+
+class TrackingTask(LeggedEnv):
+    """Track one clip with the whole body; the anchor body is `task.motion.anchor_body`."""
+
+    def __init__(self, cfg: TrainConfig, num_envs: int | None = None) -> None:
+        motion = cfg.task.motion
+        rest = [b for b in motion.body_names if b != motion.anchor_body]
+        self.tracked_bodies = [motion.anchor_body, *rest]
+        """Anchor first, then the other tracked bodies: the B axis of every body tensor."""
+        unknown = sorted(set(motion.end_effector_bodies) - set(self.tracked_bodies))
+        if unknown:
+            raise UserError(f"task.motion.end_effector_bodies {unknown} are not in task.motion.body_names")
+        self.end_effector_idx = torch.as_tensor(
+            [self.tracked_bodies.index(b) for b in motion.end_effector_bodies]
+        )
+        super().__init__(cfg, num_envs)
+        lower, upper = self.joint_range[:, 0], self.joint_range[:, 1]
+        self.soft_lower, self.soft_upper = mdp.soft_joint_limits(lower, upper, self.task_cfg.soft_joint_limit)
+
+    def make_command(self) -> MotionCommand:
+        return MotionCommand(self, self.task_cfg.motion)
+
+    def sensors(self) -> list[SensorRequest]:
+        kinds = ("body_pos", "body_quat", "body_linvel", "body_angvel")
+        extra = [SensorRequest(k, b, f"{b}_{k}") for b in self.tracked_bodies for k in kinds]
+        return [*super().sensors(), *extra]
+
+    def _body_columns(self, kind: str, dim: int) -> torch.Tensor:
+        if not hasattr(self, "_body_cols"):
+            self._body_cols = {}
+        if kind not in self._body_cols:
+            self._body_cols[kind] = self._sensor_adr([f"{b}_{kind}" for b in self.tracked_bodies], dim)
+        return self._body_cols[kind]
+
+    # ----- the robot's tracked bodies, world frame, (num_envs, B, ...) -----
+    @property
+    def body_pos_w(self) -> torch.Tensor:
+        return self.sensordata[:, self._body_columns("body_pos", 3)]
+
+    @property
+    def body_quat_w(self) -> torch.Tensor:
+        return self.sensordata[:, self._body_columns("body_quat", 4)]
+
+    @property
+    def body_lin_vel_w(self) -> torch.Tensor:
+        return self.sensordata[:, self._body_columns("body_linvel", 3)]
+
+    @property
+    def body_ang_vel_w(self) -> torch.Tensor:
+        return self.sensordata[:, self._body_columns("body_angvel", 3)]
+
+    def body_targets(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The reference bodies re-anchored at the robot's anchor (BeyondMimic's relative targets)."""
+        m = self.commands
+        return mdp.relative_body_targets(
+            m.ref_anchor_pos_w,
+            m.ref_anchor_quat_w,
+            m.ref_body_pos_w,
+            m.ref_body_quat_w,
+            self.body_pos_w[:, 0],
+            self.body_quat_w[:, 0],
+        )
+
+    def terminated(self) -> torch.Tensor:
+        """A tracking failure: the anchor's height or tilt, or an end effector's height, is off."""
+        m, t = self.commands, self.task_cfg
+        anchor_pos, anchor_quat = self.body_pos_w[:, 0], self.body_quat_w[:, 0]
+        bad = mdp.anchor_height_deviates(m.ref_anchor_pos_w, anchor_pos, t.anchor_height_limit_m)
+        bad |= mdp.anchor_ori_deviates(m.ref_anchor_quat_w, anchor_quat, t.anchor_gravity_limit)
+        ee = self.end_effector_idx
+        if len(ee) > 0:
+            bad |= mdp.end_effector_height_deviates(
+                m.ref_body_pos_w[:, ee], self.body_pos_w[:, ee], t.end_effector_height_limit_m
+            )
+        return bad
+
+
+# ----- reward terms: one small function each -----
+def motion_anchor_pos(env: TrackingTask) -> torch.Tensor:
+    return mdp.anchor_pos_error_exp(
+        env.commands.ref_anchor_pos_w, env.body_pos_w[:, 0], env.task_cfg.anchor_pos_sigma_m
+    )
+
+
+def motion_anchor_ori(env: TrackingTask) -> torch.Tensor:
+    return mdp.anchor_ori_error_exp(
+        env.commands.ref_anchor_quat_w, env.body_quat_w[:, 0], env.task_cfg.anchor_ori_sigma_rad
+    )
+
+
+def motion_body_pos(env: TrackingTask) -> torch.Tensor:
+    target_pos, _ = env.body_targets()
+    return mdp.body_pos_error_exp(target_pos, env.body_pos_w, env.task_cfg.body_pos_sigma_m)
+
+
+def motion_body_ori(env: TrackingTask) -> torch.Tensor:
+    _, target_quat = env.body_targets()
+    return mdp.body_ori_error_exp(target_quat, env.body_quat_w, env.task_cfg.body_ori_sigma_rad)
+
+
+def motion_body_lin_vel(env: TrackingTask) -> torch.Tensor:
+    ref = env.commands.body_lin_vel[env.commands.frame]
+    return mdp.body_lin_vel_error_exp(ref, env.body_lin_vel_w, env.task_cfg.body_lin_vel_sigma)
+
+
+def motion_body_ang_vel(env: TrackingTask) -> torch.Tensor:
+    ref = env.commands.body_ang_vel[env.commands.frame]
+    return mdp.body_ang_vel_error_exp(ref, env.body_ang_vel_w, env.task_cfg.body_ang_vel_sigma)
+
+
+def action_rate(env: TrackingTask) -> torch.Tensor:
+    return mdp.action_rate_l2(env.action, env.last_action)
+
+
+def joint_limits(env: TrackingTask) -> torch.Tensor:
+    return mdp.joint_limit_penalty(env.joint_pos, env.soft_lower, env.soft_upper)
+
+
+def termination(env: TrackingTask) -> torch.Tensor:
+    return env.fell.double()
+
+
+# ----- privileged observation terms (critic) -----
+def robot_body_pos_b(env: TrackingTask) -> torch.Tensor:
+    return mdp.body_pos_in_robot_anchor_frame(env.body_pos_w[:, 0], env.body_quat_w[:, 0], env.body_pos_w)
+
+
+def robot_body_ori_b(env: TrackingTask) -> torch.Tensor:
+    return mdp.body_ori_in_robot_anchor_frame(env.body_quat_w[:, 0], env.body_quat_w)
+
+
+TrackingTask.reward_functions = {
+    f.__name__: f
+    for f in (
+        motion_anchor_pos,
+        motion_anchor_ori,
+        motion_body_pos,
+        motion_body_ori,
+        motion_body_lin_vel,
+        motion_body_ang_vel,
+        action_rate,
+        joint_limits,
+        termination,
+    )
+}
+TrackingTask.observation_functions = {f.__name__: f for f in (robot_body_pos_b, robot_body_ori_b)}
