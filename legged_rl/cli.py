@@ -54,14 +54,27 @@ def _cmd_eval(args: argparse.Namespace) -> None:
         _eval_track(policy, out, args)
         return
     settings = EvalSettings(
-        seed=args.seed, episodes=args.episodes, duration_s=args.duration, video=not args.no_video
+        seed=args.seed,
+        episodes=args.episodes,
+        duration_s=args.duration,
+        video=not args.no_video,
+        motion=args.motion,
     )
     report = evaluate(policy, out, Path(args.model) if args.model else None, settings)
-    print(
-        f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
-        f"lin vel RMSE {report['lin_vel_rmse_mps']:.3f} m/s, "
-        f"yaw rate RMSE {report['yaw_rate_rmse_radps']:.3f} rad/s"
-    )
+    line = f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
+    if "mpjpe_anchor_mm" in report:  # a tracker
+        line += (
+            f"success {report['successes']}/{report['episodes']}, "
+            f"MPJPE {report['mpjpe_anchor_mm']:.1f} mm (anchor frame), "
+            f"{report['mpjpe_global_mm']:.1f} mm (global), joint error {report['joint_error_rad']:.3f} rad, "
+            f"root drift {report['root_drift_m']:.3f} m"
+        )
+    else:
+        line += (
+            f"lin vel RMSE {report['lin_vel_rmse_mps']:.3f} m/s, "
+            f"yaw rate RMSE {report['yaw_rate_rmse_radps']:.3f} rad/s"
+        )
+    print(line)
     print(f"report: {out / 'report.json'}")
     print(f"rollout: {report['rollout_mcap']}")
     print(f"video: {report['video'] or report['video_note']}")
@@ -182,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="walk seeded tracks of rising difficulty (rough, slopes, stairs, blocks) on the target model",
     )
     p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
+    p.add_argument("--motion", help="a tracker: track this clip instead of the one in the policy")
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("list", help="list every task")
@@ -203,6 +217,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-mjx", action="store_true", help="leave out the MJX env (slow to compile)")
     p.add_argument("--skip-ppo", action="store_true", help="leave out end-to-end PPO")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser(
+        "retarget", help="retarget human mocap (DeepMimic .txt, BVH) to a robot clip (mink IK)"
+    )
+    from legged_rl.motion import retarget_cli
+
+    retarget_cli.configure(p)
+
+    from legged_rl.motion import cli as motion_cli  # sub.add_parser("motion", ...): info, validate, render
+
+    motion_cli.add_parser(sub)
     return parser
 
 
@@ -213,14 +238,14 @@ def main(argv: list[str] | None = None) -> int:
     from legged_rl.sim.model import ModelError
 
     try:
-        args.func(args)
+        code = args.func(args)
     except (UserError, ContractError, ModelError, FileNotFoundError) as err:
         print(f"legged-rl {args.command}: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"legged-rl {args.command}: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return code or 0  # a command may return its own exit code (`motion validate`: 1 on a failed check)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ import onnxruntime as ort
 import pytest
 import torch
 
-from legged_rl.eval.contract import KEY_PREFIX, Contract
+from legged_rl.eval.contract import CONTRACT_VERSION, KEY_PREFIX, LEGACY_COMMAND_KEYS, Contract
 from legged_rl.export.onnx_export import (
     PARITY_TOLERANCE,
     build_contract,
@@ -84,6 +84,20 @@ def test_metadata_contract_round_trips(run) -> None:
     assert contract.default_joint_pos == list(cfg.robot.default_joint_pos)
     assert [t["name"] for t in contract.observation] == [t.name for t in cfg.task.policy_obs]
     assert contract == build_contract(cfg, env)
+    # v4: the command is a {kind, params} block; the v3 velocity-only fields are gone.
+    assert contract.version == CONTRACT_VERSION == 4
+    assert not [k for k in LEGACY_COMMAND_KEYS if KEY_PREFIX + k in meta]
+    c = cfg.task.commands
+    assert contract.command == {
+        "kind": "velocity",
+        "params": {
+            "lin_vel_x": list(c.lin_vel_x),
+            "lin_vel_y": list(c.lin_vel_y),
+            "ang_vel_yaw": list(c.ang_vel_yaw),
+            "resample_s": c.resample_s,
+            "standing_fraction": c.standing_fraction,
+        },
+    }
 
 
 def test_dynamic_batch(run) -> None:

@@ -13,6 +13,9 @@ import pytest
 import torch
 
 from legged_rl.config import REPO_ROOT
+from legged_rl.eval.rollout import Pushes, rollout
+from legged_rl.eval.schedules import CommandSchedule
+from legged_rl.eval.scorers import Scorer
 from legged_rl.eval.sim2sim import EvalSettings, Sim2Sim, evaluate
 from legged_rl.logging.mcap_log import read_topic
 from legged_rl.sim.model import build_model
@@ -207,3 +210,108 @@ def test_missing_joint_is_reported(tiny_run: Path, tmp_path: Path) -> None:
     path.write_text(text)
     with pytest.raises(ValueError, match=wrong):
         Sim2Sim(tiny_run / "policy.onnx", model_path=path)
+
+
+class _FakeRobot:
+    """Records what the rollout asks of it; falls or walks past x = 1 when told to."""
+
+    def __init__(self, events: list, fall_at: int | None = None) -> None:
+        self.events, self.fall_at = events, fall_at
+        self.contract = type("C", (), {"control_dt_s": 0.5})()
+        self.command = np.zeros(3)
+        self.steps = 0
+
+    def reset(self) -> None:
+        self.steps = 0
+        self.events.append("robot.reset")
+
+    def state(self):
+        return self.steps
+
+    def step(self, action) -> None:
+        self.steps += 1
+        self.events.append(f"step {action}")
+
+    def push(self, velocity_xy) -> None:
+        self.events.append("push")
+
+    def fallen(self) -> bool:
+        return self.steps == self.fall_at
+
+    def base_position(self) -> np.ndarray:
+        return np.array([0.4 * self.steps, 0.0, 0.3])
+
+
+class _FakePolicy:
+    estimate = None
+
+    def __init__(self, events: list) -> None:
+        self.events = events
+
+    def reset(self) -> None:
+        self.events.append("policy.reset")
+
+    def observe(self, state):
+        self.events.append(f"observe {state}")
+        return state
+
+    def act(self, obs):
+        return obs
+
+
+class _Schedule(CommandSchedule):
+    def __init__(self, events: list, end_x: float | None = None) -> None:
+        self.events, self.end_x = events, end_x
+
+    def command(self, step, robot):
+        self.events.append(f"command {step}")
+        return np.full(3, step)
+
+    def done(self, robot) -> bool:
+        return self.end_x is not None and robot.base_position()[0] > self.end_x
+
+
+class _Recorder(Scorer):
+    def __init__(self, events: list) -> None:
+        self.events = events
+
+    def before_step(self, robot, policy) -> None:
+        self.events.append("before")
+
+    def after_step(self, robot) -> None:
+        self.events.append("after")
+
+    def score(self, episode) -> dict:
+        return {"steps": episode.steps, "outcome": episode.outcome}
+
+
+def test_rollout_runs_each_step_in_order_and_ends_episodes_three_ways() -> None:
+    events: list[str] = []
+    robot, policy = _FakeRobot(events), _FakePolicy(events)
+    pushes = Pushes(interval_steps=2, speed_mps=1.0, rng=np.random.default_rng(0))
+    [episode] = rollout(
+        policy, robot, _Schedule(events), [_Recorder(events)], episodes=1, max_steps=3, pushes=pushes
+    )
+    assert events == [
+        "robot.reset",
+        "policy.reset",
+        *["command 0", "observe 0", "before", "step 0", "after"],
+        *["command 1", "observe 1", "before", "step 1", "after", "push"],
+        *["command 2", "observe 2", "before", "step 2", "after"],
+    ]
+    assert (episode.outcome, episode.steps, episode.pushes, episode.survival_time_s) == ("timeout", 3, 1, 1.5)
+    assert episode.metrics == {"steps": 3, "outcome": "timeout"}
+
+    fell = rollout(_FakePolicy([]), _FakeRobot([], fall_at=2), _Schedule([]), [], episodes=2, max_steps=5)
+    assert [(e.index, e.outcome, e.steps) for e in fell] == [(0, "fell", 2), (1, "fell", 2)]
+    finished = rollout(_FakePolicy([]), _FakeRobot([]), _Schedule([], end_x=1.0), [], episodes=1, max_steps=9)
+    assert (finished[0].outcome, finished[0].steps) == ("finished", 3)
+
+
+def test_facade_is_the_policy_and_the_robot(tiny_run: Path) -> None:
+    sim = Sim2Sim(tiny_run / "policy.onnx")
+    assert sim.contract is sim.policy.contract is sim.robot.contract
+    sim.reset()
+    sim.command[:] = [0.3, 0.0, 0.1]
+    assert np.array_equal(sim.robot.command, [0.3, 0.0, 0.1])
+    np.testing.assert_array_equal(sim.observe(), sim.policy.observe(sim.robot.state()))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -101,3 +102,13 @@ def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> 
     assert contract.target_model, "a shipped policy names the model it was judged on"
     report = sim2sim_success(policy, tmp_path, resolve_asset(contract.target_model))
     assert report["verdict"]["success"], report["verdict"]
+    # The numbers it shipped with (`eval_report.json`, written by an older evaluator from the v2
+    # contract): bitwise on the machine class they were recorded on; the tolerance lets another
+    # CPU's float rounding through, not a change of protocol.
+    shipped = json.loads((policy.parent / "eval_report.json").read_text())
+    assert report["falls"] == shipped["falls"]
+    for key in ("lin_vel_rmse_mps", "yaw_rate_rmse_radps", "mean_abs_torque_nm", "mean_mech_power_w"):
+        assert report[key] == pytest.approx(shipped[key], rel=1e-3), key
+    assert report["verdict"]["lin_vel_rmse_mps"] == pytest.approx(
+        shipped["verdict"]["lin_vel_rmse_mps"], rel=1e-3
+    )

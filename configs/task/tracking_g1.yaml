@@ -1,6 +1,7 @@
 defaults:
   - tracking_schema
   - override /robot@_global_.robot: g1_track
+  - override /algo@_global_.algo: ppo_tracking
 
 # BeyondMimic-style motion tracking on the full 29-joint G1: give any clip by path,
 # e.g. `legged-rl train task=tracking_g1 task.motion.clip=g1/g1_moves/bonus/B_HandsUp.csv`.

@@ -1,7 +1,8 @@
 """The policy metadata contract: what an exported ONNX file promises about its inputs and outputs.
 
 Each field is stored as one ONNX `metadata_props` entry whose value is JSON. Plain Python and
-numpy only: deployments and the evaluator read it without torch.
+numpy only: deployments and the evaluator read it without torch. `docs/contract.md` describes
+every field (type, units, frame, since which version).
 """
 
 from __future__ import annotations
@@ -9,10 +10,14 @@ from __future__ import annotations
 import json
 from dataclasses import MISSING, asdict, dataclass, field, fields
 
-CONTRACT_VERSION = 3
-READABLE_VERSIONS = (2, 3)
-"""v2 files lack `estimates`; it defaults to none."""
+CONTRACT_VERSION = 4
+READABLE_VERSIONS = (2, 3, 4)
+"""v2 files lack `estimates` and `privileged` (they default to none); v2 and v3 files carry the
+velocity command as `command_ranges`, `command_resample_s` and `standing_fraction`, which
+`from_metadata` turns into the v4 `command` block."""
 KEY_PREFIX = "legged_rl."
+LEGACY_COMMAND_KEYS = ("command_ranges", "command_resample_s", "standing_fraction")
+"""The v2/v3 velocity-only fields the v4 `command` block replaced."""
 
 
 class ContractError(ValueError):
@@ -43,9 +48,9 @@ class Contract:
     observation: list[dict]
     """Terms in order: {name, size, scale, clip}; value = clip(raw * scale, -clip, clip)."""
     history_length: int
-    command_ranges: dict[str, list[float]]
-    command_resample_s: float
-    standing_fraction: float
+    command: dict
+    """What the policy is commanded with: {kind, params}; `params` is the kind's own (velocity:
+    {lin_vel_x, lin_vel_y, ang_vel_yaw, resample_s, standing_fraction}). (Since v4.)"""
     init_base_height_m: float
     min_base_height_m: float
     max_tilt_rad: float
@@ -72,29 +77,50 @@ class Contract:
     def decimation(self) -> int:
         return int(round(self.control_dt_s / self.sim_dt_s))
 
+    @property
+    def command_kind(self) -> str:
+        return self.command["kind"]
+
+    @property
+    def command_params(self) -> dict:
+        return self.command["params"]
+
+    @property
+    def estimate_dim(self) -> int:
+        return sum(int(t["size"]) for t in self.estimates)
+
     def to_metadata(self) -> dict[str, str]:
         return {KEY_PREFIX + k: json.dumps(v) for k, v in asdict(self).items()}
 
     @classmethod
     def from_metadata(cls, meta: dict[str, str]) -> Contract:
+        """Read and validate a contract. An older readable version is upgraded to the current
+        layout (so the result's `version` is always CONTRACT_VERSION): its velocity fields become
+        the `command` block; fields added since default to none."""
+        version = _load(meta, "version")
+        if not isinstance(version, int) or version not in READABLE_VERSIONS:
+            raise ContractError(f"contract version {version}; this evaluator reads {READABLE_VERSIONS}")
         values = {}
         for f in fields(cls):
-            key = KEY_PREFIX + f.name
-            if key not in meta:
-                if f.default is not MISSING or f.default_factory is not MISSING:
-                    continue  # a field added after v2
-                raise ContractError(f"policy metadata lacks '{key}' (not a legged_rl export?)")
-            try:
-                values[f.name] = json.loads(meta[key])
-            except json.JSONDecodeError as err:
-                raise ContractError(f"policy metadata '{key}' is not valid JSON") from err
+            if f.name == "command" and version < 4:
+                values["command"] = velocity_command_block(*(_load(meta, k) for k in LEGACY_COMMAND_KEYS))
+            elif KEY_PREFIX + f.name in meta:
+                values[f.name] = _load(meta, f.name)
+            elif f.default is MISSING and f.default_factory is MISSING:
+                raise ContractError(
+                    f"policy metadata lacks '{KEY_PREFIX + f.name}' (not a legged_rl export?)"
+                )
+        values["version"] = CONTRACT_VERSION
         contract = cls(**values)
         contract.validate()
         return contract
 
     def validate(self) -> None:
-        if self.version not in READABLE_VERSIONS:
-            raise ContractError(f"contract version {self.version}; this evaluator reads {READABLE_VERSIONS}")
+        if self.version != CONTRACT_VERSION:
+            raise ContractError(
+                f"contract version {self.version}; a Contract is always version {CONTRACT_VERSION} "
+                "(Contract.from_metadata upgrades older files)"
+            )
         n = self.num_actions
         for name in ("default_joint_pos", "action_scale", "kp", "kd", "torque_limit"):
             if len(getattr(self, name)) != n:
@@ -105,7 +131,7 @@ class Contract:
             raise ContractError("contract control_dt_s is not a whole multiple of sim_dt_s")
         held = self.held_joints
         keys = ("names", "target_pos", "kp", "kd", "torque_limit")
-        if set(held) != set(keys) or len({len(held[k]) for k in keys}) != 1:
+        if not isinstance(held, dict) or set(held) != set(keys) or len({len(held[k]) for k in keys}) != 1:
             raise ContractError(f"contract 'held_joints' needs equally long lists {keys}")
         for term in self.observation:
             if not {"name", "size", "scale", "clip"} <= set(term):
@@ -115,7 +141,39 @@ class Contract:
         for term in self.estimates:
             if not {"name", "size", "scale"} <= set(term):
                 raise ContractError(f"estimate term {term} lacks name/size/scale")
+        validate_command(self.command)
 
-    @property
-    def estimate_dim(self) -> int:
-        return sum(int(t["size"]) for t in self.estimates)
+
+def velocity_command_block(
+    ranges: dict[str, list[float]], resample_s: float, standing_fraction: float
+) -> dict:
+    """The v4 `command` block of a velocity policy, from the v2/v3 fields (or a task's config)."""
+    if not isinstance(ranges, dict):
+        raise ContractError(f"contract 'command_ranges' is {ranges!r}; it must map axis -> [lo, hi]")
+    return {
+        "kind": "velocity",
+        "params": {**ranges, "resample_s": resample_s, "standing_fraction": standing_fraction},
+    }
+
+
+def validate_command(block: object) -> None:
+    """The `command` block's shape, then its params by the kind's own validator."""
+    if not isinstance(block, dict) or set(block) != {"kind", "params"}:
+        raise ContractError(f"contract 'command' is {block!r}; it must be {{'kind': str, 'params': dict}}")
+    kind, params = block["kind"], block["params"]
+    if not isinstance(kind, str) or not isinstance(params, dict):
+        raise ContractError(f"contract 'command' is {block!r}; it must be {{'kind': str, 'params': dict}}")
+    # Imported here: the registry's built-in kinds import this module (for ContractError).
+    from legged_rl.eval.kinds import command_kind
+
+    command_kind(kind).validate(params)
+
+
+def _load(meta: dict[str, str], name: str):
+    key = KEY_PREFIX + name
+    if key not in meta:
+        raise ContractError(f"policy metadata lacks '{key}' (not a legged_rl export?)")
+    try:
+        return json.loads(meta[key])
+    except json.JSONDecodeError as err:
+        raise ContractError(f"policy metadata '{key}' is not valid JSON") from err

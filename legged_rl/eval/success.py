@@ -3,6 +3,9 @@
 10 seeded episodes of 20 s on the target model, random commands drawn from at least the ranges
 below (standing included at the contract's fraction); success = no fall, and velocity tracking
 RMSE pooled over all episodes under 0.2 m/s (planar linear) and 0.3 rad/s (yaw rate).
+
+It is `evaluate` (the shared rollout, the velocity schedule and scorers) with these settings, then
+`judge` over its per-episode scores. Velocity policies only.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from legged_rl.eval.kinds import require_kind
 from legged_rl.eval.sim2sim import EvalSettings, evaluate, load_policy, write_report
 
 
@@ -77,8 +81,10 @@ def sim2sim_success(
     video: bool = False,
 ) -> dict:
     """Evaluate under the success protocol; returns the report with its `verdict`."""
+    contract = load_policy(Path(policy_path))[1]
+    require_kind(contract.command_kind, "velocity", "the success protocol")
     if criteria is None:
-        criteria = criteria_for(load_policy(Path(policy_path))[1].robot)
+        criteria = criteria_for(contract.robot)
     settings = EvalSettings(
         seed=seed,
         episodes=criteria.episodes,

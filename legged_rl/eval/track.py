@@ -2,8 +2,9 @@
 
 For each terrain type a track of tiles along +x, difficulty rising from 0 to 1, replaces the target
 model's floor; the policy walks forward at a fixed speed while a heading controller holds it on +x
-(as a joystick user would). Reported: the highest difficulty among the tiles fully crossed, and what
-that difficulty means physically (step height, slope, bump amplitude).
+(as a joystick user would): the shared rollout loop with a `HeadingSchedule`, pushes, and the
+scorers below. Velocity policies only. Reported: the highest difficulty among the tiles fully
+crossed, and what that difficulty means physically (step height, slope, bump amplitude).
 """
 
 from __future__ import annotations
@@ -13,7 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from legged_rl.eval.sim2sim import Sim2Sim, estimate_errors, write_report
+from legged_rl.eval.kinds import require_kind
+from legged_rl.eval.robot import Robot
+from legged_rl.eval.rollout import Episode, Pushes, rollout
+from legged_rl.eval.schedules import HeadingSchedule
+from legged_rl.eval.scorers import EstimateScorer, Scorer, VelocityScorer
+from legged_rl.eval.sim2sim import Sim2Sim, write_report
 from legged_rl.terrain import TerrainConfig, TerrainGrid
 
 
@@ -54,6 +60,31 @@ def physical_difficulty(cfg: TerrainConfig, kind: str, difficulty: float) -> dic
     return {}
 
 
+class TrackProgressScorer(Scorer):
+    """How far along the track a walk got: the highest difficulty among the tiles fully crossed,
+    and what that difficulty means physically."""
+
+    def __init__(self, grid: TerrainGrid, cfg: TerrainConfig, kind: str) -> None:
+        self.grid, self.cfg, self.kind = grid, cfg, kind
+        self.x_m = 0.0
+
+    def reset(self, robot: Robot) -> None:
+        self.x_m = float(robot.base_position()[0])
+
+    def after_step(self, robot: Robot) -> None:
+        self.x_m = float(robot.base_position()[0])
+
+    def score(self, episode: Episode) -> dict:
+        passed = float(self.grid.difficulty_passed(self.x_m))
+        return {
+            "terrain": self.kind,
+            "outcome": episode.outcome,
+            "distance_m": self.x_m,
+            "difficulty_passed": None if np.isnan(passed) else passed,
+            "passed_means": {} if np.isnan(passed) else physical_difficulty(self.cfg, self.kind, passed),
+        }
+
+
 def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSettings) -> dict:
     """One walk along a track of `kind` tiles; the furthest difficulty passed and why it stopped."""
     cfg = TerrainConfig(
@@ -61,46 +92,28 @@ def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSetti
     )
     grid = TerrainGrid.track(cfg, kind, num_tiles=settings.num_tiles)
     sim = Sim2Sim(policy, model, terrain=grid)
-    sim.reset()
-    rng = np.random.default_rng(settings.seed)
+    require_kind(sim.contract.command_kind, "velocity", "the track walk")
     dt = sim.contract.control_dt_s
     push_every = int(round(settings.push_interval_s / dt)) if settings.push_interval_s > 0 else 0
+    pushes = (
+        Pushes(push_every, settings.push_speed_mps, np.random.default_rng(settings.seed))
+        if push_every
+        else None
+    )
     end_x = float(grid.tile_bounds_x[-1])
-    max_steps = int(round(2.0 * (end_x / settings.speed_mps) / dt))
-    outcome = "timeout"
-    lin_sq, estimate_sq, truth_sq, pushes = [], [], [], 0
-    for step in range(1, max_steps + 1):
-        yaw = sim.heading()
-        sim.command[:] = [settings.speed_mps, 0.0, np.clip(-settings.heading_gain * yaw, -1.0, 1.0)]
-        action = sim.act(sim.observe())
-        if sim.estimate is not None:
-            truth = sim.true_estimates()
-            estimate_sq.append(float(np.sum((sim.estimate - truth) ** 2)))
-            truth_sq.append(float(np.sum(truth**2)))
-        sim.step(action)
-        lin_sq.append(float(np.sum((sim.base_velocity()[0] - sim.command[:2]) ** 2)))
-        if push_every and step % push_every == 0:
-            angle = rng.uniform(-np.pi, np.pi)
-            sim.push(settings.push_speed_mps * np.array([np.cos(angle), np.sin(angle)]))
-            pushes += 1
-        if sim.fallen():
-            outcome = "fell"
-            break
-        if sim.base_position()[0] > end_x:
-            outcome = "finished"
-            break
-    x = float(sim.base_position()[0])
-    passed = float(grid.difficulty_passed(x))
-    return {
-        "terrain": kind,
-        "outcome": outcome,
-        "distance_m": x,
-        "difficulty_passed": None if np.isnan(passed) else passed,
-        "passed_means": {} if np.isnan(passed) else physical_difficulty(cfg, kind, passed),
-        "lin_vel_rmse_mps": float(np.sqrt(np.mean(lin_sq))),
-        "pushes": pushes,
-        **estimate_errors(estimate_sq, truth_sq),
-    }
+    schedule = HeadingSchedule(settings.speed_mps, settings.heading_gain, end_x)
+    scorers = [TrackProgressScorer(grid, cfg, kind), VelocityScorer(), EstimateScorer()]
+    [walk] = rollout(
+        sim.policy,
+        sim.robot,
+        schedule,
+        scorers,
+        episodes=1,
+        max_steps=int(round(2.0 * (end_x / settings.speed_mps) / dt)),
+        pushes=pushes,
+    )
+    progress, velocity, estimate = walk.scores
+    return {**progress, "lin_vel_rmse_mps": velocity["lin_vel_rmse_mps"], "pushes": walk.pushes, **estimate}
 
 
 def evaluate_track(

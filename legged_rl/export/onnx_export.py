@@ -33,7 +33,6 @@ PARITY_TOLERANCE = 1e-5
 
 def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
     robot, task = cfg.robot, cfg.task
-    n = len(robot.joint_names)
     observation = [
         {
             "name": t.name,
@@ -43,7 +42,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         }
         for t in task.policy_obs
     ]
-    return Contract(
+    contract = Contract(
         version=CONTRACT_VERSION,
         task=task.name,
         robot=robot.name,
@@ -51,7 +50,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         target_model=robot.sim2sim_mjcf,
         joint_names=list(robot.joint_names),
         default_joint_pos=list(robot.default_joint_pos),
-        action_scale=[robot.action_scale] * n,
+        action_scale=robot.action_scales(),
         kp=list(robot.kp),
         kd=list(robot.kd),
         torque_limit=list(robot.torque_limit),
@@ -60,13 +59,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         integrator=robot.integrator,
         observation=observation,
         history_length=task.history_length,
-        command_ranges={
-            "lin_vel_x": list(task.commands.lin_vel_x),
-            "lin_vel_y": list(task.commands.lin_vel_y),
-            "ang_vel_yaw": list(task.commands.ang_vel_yaw),
-        },
-        command_resample_s=task.commands.resample_s,
-        standing_fraction=task.commands.standing_fraction,
+        command=command_block(cfg, env),
         init_base_height_m=robot.init_base_height_m,
         min_base_height_m=robot.min_base_height_m,
         max_tilt_rad=robot.max_tilt_rad,
@@ -80,6 +73,14 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         else [],
         privileged=privileged_info(cfg, env) if task.privileged_policy else {},
     )
+    contract.validate()  # never export a contract the evaluator would refuse
+    return contract
+
+
+def command_block(cfg: TrainConfig, env: LeggedEnv) -> dict:
+    """The contract's `command` block: {kind, params}, as the task's command term writes it (a
+    tracker's carries its whole reference clip)."""
+    return env.commands.contract()
 
 
 def privileged_info(cfg: TrainConfig, env: LeggedEnv) -> dict:

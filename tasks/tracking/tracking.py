@@ -19,8 +19,8 @@ from legged_rl.config import REPO_ROOT, MotionConfig, TrainConfig
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.envs.math import rotate_inverse
-from legged_rl.motion.clip import MotionClip, load_clip
-from legged_rl.motion.data import resolve_motion_path
+from legged_rl.motion.cli import load_robot_clip
+from legged_rl.motion.clip import MotionClip
 from legged_rl.motion.lookup import resample
 from legged_rl.sim.model import SensorRequest
 from tasks.tracking import mdp
@@ -28,22 +28,12 @@ from tasks.tracking.sampling import AdaptiveStartSampler
 
 
 def load_reference(path: str) -> MotionClip:
-    """A clip in any format the project reads: our NPZ, a G1 Moves CSV or the dataset's NPZ.
+    """A robot clip in any format the project reads (our NPZ, a G1 Moves CSV or the dataset's NPZ).
     Relative paths are tried against the repository, then the motion data folder."""
     p = Path(path)
     if not p.is_absolute() and (REPO_ROOT / p).exists():
         p = REPO_ROOT / p
-    p = resolve_motion_path(p)
-    if p.suffix == ".csv":
-        from legged_rl.motion.g1_csv import load_g1_csv
-
-        return load_g1_csv(p)
-    try:
-        return load_clip(p)
-    except UserError:
-        from legged_rl.motion.g1_csv import load_g1_npz  # the dataset's own NPZ layout
-
-        return load_g1_npz(p)
+    return load_robot_clip(p)[0]
 
 
 class MotionCommand(CommandTerm):

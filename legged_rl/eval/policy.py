@@ -1,0 +1,98 @@
+"""An exported policy as the evaluator runs it: the ONNX session, its contract, its input history.
+
+`load_policy` checks that the file's graph fits its contract (input width, output widths) and that
+every term it reads or estimates is one this evaluator can compute; `Policy` turns a robot state
+into the policy's input (history included) and runs it. No torch, no MuJoCo.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+from legged_rl.eval import observations as eval_obs
+from legged_rl.eval.contract import Contract, ContractError
+
+
+def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
+    """The ONNX session and its validated contract; ContractError where they do not fit."""
+    if not Path(policy_path).is_file():
+        raise ContractError(f"policy file not found: {policy_path}")
+    try:
+        # One thread: a policy MLP is too small to gain from more, and idle pool threads spin.
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = 1
+        options.inter_op_num_threads = 1
+        session = ort.InferenceSession(str(policy_path), options, providers=["CPUExecutionProvider"])
+    except Exception as err:
+        raise ContractError(
+            f"{policy_path} is not a loadable ONNX model: {str(err).splitlines()[0]}"
+        ) from err
+    contract = Contract.from_metadata(dict(session.get_modelmeta().custom_metadata_map))
+    in_dim = session.get_inputs()[0].shape[-1]
+    out_dim = session.get_outputs()[0].shape[-1]
+    if in_dim != contract.obs_dim:
+        raise ContractError(
+            f"ONNX input has {in_dim} features; the contract's observation layout has {contract.obs_dim}"
+        )
+    if out_dim != contract.num_actions:
+        raise ContractError(
+            f"ONNX output has {out_dim} actions; the contract names {contract.num_actions} joints"
+        )
+    for term in contract.observation:
+        privileged = term["name"] in eval_obs.PRIVILEGED_TERMS and bool(contract.privileged)
+        if term["name"] not in eval_obs.TERMS and not privileged:
+            raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
+    for term in contract.estimates:
+        if term["name"] not in eval_obs.TRUTH_TERMS:
+            raise ContractError(f"estimate term '{term['name']}' is unknown to this evaluator")
+    outputs = session.get_outputs()
+    if contract.estimates and (len(outputs) < 2 or outputs[1].shape[-1] != contract.estimate_dim):
+        raise ContractError(f"the contract promises a second output of {contract.estimate_dim} estimates")
+    return session, contract
+
+
+class Policy:
+    """`reset` at an episode start, then each control step `act(observe(state))`."""
+
+    def __init__(self, policy_path: Path) -> None:
+        self.path = Path(policy_path)
+        self.session, self.contract = load_policy(self.path)
+        c = self.contract
+        self.input_name = self.session.get_inputs()[0].name
+        frame_dim = c.obs_dim // c.history_length
+        self.history = np.zeros((c.history_length, frame_dim), dtype=np.float32)
+        """The policy's input frames, oldest first; refilled with the first frame after a reset."""
+        self._history_fresh = True
+        self.estimate: np.ndarray | None = None
+        """The policy's last `estimate` output, unscaled (None for a policy without one)."""
+        self._estimate_scale = np.concatenate([np.full(t["size"], t["scale"]) for t in c.estimates] or [[]])
+
+    def reset(self) -> None:
+        self._history_fresh = True
+        self.estimate = None
+
+    def observe(self, state: eval_obs.RobotState) -> np.ndarray:
+        """This control step's policy input, (obs_dim,) float32. Call once per step: it also pushes
+        the new frame into the history (for a policy that reads one)."""
+        frame = eval_obs.build_observation(self.contract.observation, state)
+        if self._history_fresh:
+            self.history[:] = frame
+            self._history_fresh = False
+        else:
+            self.history = np.roll(self.history, -1, axis=0)
+            self.history[-1] = frame
+        return self.history.reshape(-1).copy()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The action, (num_actions,) float64; also keeps the policy's `estimate` where it has one."""
+        outputs = self.session.run(None, {self.input_name: obs[None]})
+        if self.contract.estimates:
+            self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
+        return outputs[0][0].astype(np.float64)
+
+    def true_estimates(self, state: eval_obs.RobotState) -> np.ndarray:
+        """The simulator's values of what the policy estimates (same layout as `estimate`)."""
+        return np.concatenate([eval_obs.TRUTH_TERMS[t["name"]](state) for t in self.contract.estimates])

@@ -1,0 +1,134 @@
+"""Scorers: per-step metrics accumulated over an episode, summarised per episode and per report.
+
+The rollout calls each scorer's hooks in order every control step; `score` turns an episode into a
+dict of metrics (the report's `per_episode` rows merge every scorer's), and `summarise` turns the
+episodes' dicts into the report's headline numbers (by default each metric's mean over episodes).
+A command kind registers the scorer of its command in `kinds.py`, built as `Scorer(params)`; the
+others here apply to any kind. numpy only.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from legged_rl.eval.policy import Policy
+    from legged_rl.eval.robot import Robot
+    from legged_rl.eval.rollout import Episode
+
+
+class Scorer:
+    """Base class: override the hooks you need and `score`."""
+
+    def reset(self, robot: Robot) -> None:
+        """An episode starts (after the robot and the schedule reset)."""
+
+    def before_step(self, robot: Robot, policy: Policy) -> None:
+        """The policy has acted on this step's observation; the physics has not stepped yet."""
+
+    def after_step(self, robot: Robot) -> None:
+        """The control step has been simulated (before any push and the fall check)."""
+
+    def score(self, episode: Episode) -> dict:
+        """This episode's metrics, from what the hooks accumulated and how the episode ended."""
+        raise NotImplementedError
+
+    def summarise(self, episodes: list[dict]) -> dict:
+        """The report's numbers over this scorer's per-episode dicts: each metric's mean."""
+        return {key: float(np.mean([e[key] for e in episodes])) for key in episodes[0]} if episodes else {}
+
+
+class SurvivalScorer(Scorer):
+    """How long each episode ran and whether it ended in a fall."""
+
+    def score(self, episode: Episode) -> dict:
+        return {
+            "episode": episode.index,
+            "survival_time_s": episode.survival_time_s,
+            "fell": episode.outcome == "fell",
+        }
+
+    def summarise(self, episodes: list[dict]) -> dict:
+        return {
+            "survival_time_s": float(np.mean([e["survival_time_s"] for e in episodes])),
+            "falls": int(sum(e["fell"] for e in episodes)),
+        }
+
+
+class VelocityScorer(Scorer):
+    """The `velocity` kind: RMSE of the base's planar velocity (m/s) and yaw rate (rad/s) against
+    the command, over every simulated step."""
+
+    def __init__(self, params: dict | None = None) -> None:
+        self.lin_sq: list[float] = []
+        self.yaw_sq: list[float] = []
+
+    def reset(self, robot: Robot) -> None:
+        self.lin_sq, self.yaw_sq = [], []
+
+    def after_step(self, robot: Robot) -> None:
+        lin, yaw_rate = robot.base_velocity()
+        self.lin_sq.append(float(np.sum((lin - robot.command[:2]) ** 2)))
+        self.yaw_sq.append((yaw_rate - robot.command[2]) ** 2)
+
+    def score(self, episode: Episode) -> dict:
+        return {
+            "lin_vel_rmse_mps": float(np.sqrt(np.mean(self.lin_sq))),
+            "yaw_rate_rmse_radps": float(np.sqrt(np.mean(self.yaw_sq))),
+        }
+
+
+class EffortScorer(Scorer):
+    """Mean absolute joint torque (N·m) and mean mechanical power sum |τ·q̇| (W) of the policy joints."""
+
+    def __init__(self) -> None:
+        self.torque_abs: list[float] = []
+        self.power: list[float] = []
+
+    def reset(self, robot: Robot) -> None:
+        self.torque_abs, self.power = [], []
+
+    def after_step(self, robot: Robot) -> None:
+        tau = robot.joint_torque()
+        self.torque_abs.append(float(np.mean(np.abs(tau))))
+        self.power.append(float(np.sum(np.abs(tau * robot.joint_velocity()))))
+
+    def score(self, episode: Episode) -> dict:
+        return {
+            "mean_abs_torque_nm": float(np.mean(self.torque_abs)),
+            "mean_mech_power_w": float(np.mean(self.power)),
+        }
+
+
+class EstimateScorer(Scorer):
+    """For a policy with an `estimate` output (DreamWaq): its error against the simulator's truth of
+    the state it observed; nothing for a policy without one."""
+
+    def __init__(self) -> None:
+        self.estimate_sq: list[float] = []
+        self.truth_sq: list[float] = []
+
+    def reset(self, robot: Robot) -> None:
+        self.estimate_sq, self.truth_sq = [], []
+
+    def before_step(self, robot: Robot, policy: Policy) -> None:
+        if policy.estimate is not None:  # scored against the state the policy observed
+            truth = policy.true_estimates(robot.state())
+            self.estimate_sq.append(float(np.sum((policy.estimate - truth) ** 2)))
+            self.truth_sq.append(float(np.sum(truth**2)))
+
+    def score(self, episode: Episode) -> dict:
+        return estimate_errors(self.estimate_sq, self.truth_sq)
+
+
+def estimate_errors(estimate_sq: list[float], truth_sq: list[float]) -> dict[str, float]:
+    """RMSE of the policy's estimate against the simulator, and of a predictor that always says zero
+    (the bar an estimator must clear); empty for a policy without an estimate."""
+    if not estimate_sq:
+        return {}
+    return {
+        "estimate_rmse": float(np.sqrt(np.mean(estimate_sq))),
+        "estimate_zero_predictor_rmse": float(np.sqrt(np.mean(truth_sq))),
+    }
