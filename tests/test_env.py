@@ -9,6 +9,8 @@ from conftest import small_config
 from legged_rl import registry
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.config import REPO_ROOT
+from legged_rl.motion.data import motion_data_dir
 from legged_rl.train import make_env
 
 
@@ -32,7 +34,21 @@ def _term_size(name: str, env: LeggedEnv) -> int:
         "com_offset": 3,
         "motor_strength": 2,
     }
+    if hasattr(env, "tracked_bodies"):  # a tracker's reference and body terms
+        b = len(env.tracked_bodies)
+        sizes |= {"motion_command": 2 * n, "motion_anchor_pos_b": 3, "motion_anchor_ori_b": 6}
+        sizes |= {"robot_body_pos_b": 3 * b, "robot_body_ori_b": 6 * b}
     return sizes[name]
+
+
+def _config_or_skip(task: str):
+    """The task's small config; skipped where it tracks a clip of the motion data folder and that
+    folder is absent (a fresh clone without ../shared/data/motions)."""
+    cfg = small_config(f"task={task}")
+    clip = getattr(getattr(cfg.task, "motion", None), "clip", None)
+    if clip is not None and motion_data_dir() is None and not (REPO_ROOT / clip).exists():
+        pytest.skip(f"{task} tracks {clip} from the motion data folder, which is absent")
+    return cfg
 
 
 def _random_actions(env: LeggedEnv, gen: torch.Generator, scale: float = 1.0) -> torch.Tensor:
@@ -47,7 +63,7 @@ def _clean(env: LeggedEnv, terms) -> torch.Tensor:
 
 @pytest.mark.parametrize("task", registry.task_names())
 def test_every_task_creates_resets_and_steps(task: str) -> None:
-    cfg = small_config(f"task={task}")
+    cfg = _config_or_skip(task)
     env = make_env(cfg)
     assert env.num_envs == 16
     policy_dim = sum(_term_size(t.name, env) for t in cfg.task.policy_obs)

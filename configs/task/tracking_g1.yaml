@@ -11,6 +11,8 @@ description: Unitree G1 (29 joints) tracks one reference motion clip (BeyondMimi
 entry_point: tasks.tracking.tracking:TrackingTask
 episode_length_s: 10.0
 motion:
+  # The default clip: DeepMimic's walk retargeted to the G1 (assets/motions/g1/, MIT).
+  clip: assets/motions/g1/deepmimic_walk.npz
   anchor_body: torso_link
   # BeyondMimic's 14 tracked bodies of the G1 and its 4 end effectors.
   body_names: [pelvis, left_hip_roll_link, left_knee_link, left_ankle_roll_link,
@@ -45,8 +47,13 @@ rewards:
   motion_body_ang_vel: 1.0
   action_rate: -0.1
   joint_limits: -10.0
+# The sim2sim target (Menagerie's G1) has no passive joint damping and armature 0.01 on every
+# joint, where the training scene has damping up to 2 and armature 0.0036-0.025 per motor:
+# randomise both over ranges that cover the target.
 randomization:
   friction: [0.3, 1.6]
   base_com_offset_m: 0.025
+  joint_damping_scale: [0.0, 1.5]
+  armature_scale: [0.4, 2.8]
   push_interval_s: 2.0
   push_vel_xy_mps: 0.5
