@@ -198,6 +198,17 @@ class MotionSchedule(CommandSchedule):
     def log_fields(self, command: np.ndarray) -> dict:
         return {"frame": int(command[0])}
 
+    def reference_qpos(self, robot: Robot, beside_m: float = 1.0) -> np.ndarray:
+        """The robot's qpos posed as the reference at the current frame, `beside_m` to its left:
+        the translucent reference of the eval video."""
+        ref, k = self.ref, self.frame
+        qpos = robot.data.qpos.copy()
+        r = robot.root_qpos
+        qpos[r : r + 3] = ref.root_pos[k] + np.array([0.0, beside_m, 0.0])
+        qpos[r + 3 : r + 7] = ref.root_quat[k]
+        qpos[robot.joints.qpos_adr] = ref.joint_pos[k]
+        return qpos
+
 
 def tracking_failed(params: dict, ref: Reference, k: int, robot: Robot, bodies: np.ndarray) -> bool:
     """Training's termination test: anchor height or tilt, or an end effector's height, off."""

@@ -10,6 +10,7 @@ when one is due; then the episode ends if the robot fell ("fell") or the schedul
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -148,8 +149,19 @@ def log_step(
 class VideoRecorder:
     """MP4 of the first episode where offscreen rendering works; otherwise a note saying why not."""
 
-    def __init__(self, robot: Robot, path: Path, fps: int, width: int = 320, height: int = 240) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        path: Path,
+        fps: int,
+        width: int = 320,
+        height: int = 240,
+        ghost: Callable[[], np.ndarray] | None = None,
+    ) -> None:
         self.robot, self.path, self.fps = robot, path, fps
+        self.ghost = ghost
+        """Returns a qpos drawn as a translucent second robot in every frame (a tracker's reference)."""
+        self._ghost_data = mujoco.MjData(robot.model) if ghost is not None else None
         self.frames: list[np.ndarray] = []
         self.note = "ok"
         try:
@@ -159,6 +171,8 @@ class VideoRecorder:
             self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             self.camera.trackbodyid = int(robot.model.jnt_bodyid[0])
             self.camera.distance, self.camera.elevation, self.camera.azimuth = 1.2, -20.0, 135.0
+            if ghost is not None:  # frame the robot and the reference a metre to its left
+                self.camera.distance, self.camera.azimuth = 3.5, 120.0
         except Exception as err:  # no GL: the evaluation is still valid without a video
             self.renderer = None
             self.note = f"offscreen rendering unavailable: {str(err).splitlines()[0]}"
@@ -167,7 +181,19 @@ class VideoRecorder:
         every = max(1, int(round(1.0 / (self.fps * control_dt_s))))
         if self.renderer is not None and step % every == 0:
             self.renderer.update_scene(self.robot.data, camera=self.camera)
+            if self.ghost is not None:
+                self._add_ghost()
             self.frames.append(self.renderer.render().copy())
+
+    def _add_ghost(self) -> None:
+        model, ghost, scene = self.robot.model, self._ghost_data, self.renderer.scene
+        ghost.qpos[:] = self.ghost()
+        mujoco.mj_kinematics(model, ghost)
+        first = scene.ngeom
+        option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
+        mujoco.mjv_addGeoms(model, ghost, option, perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+        for i in range(first, scene.ngeom):
+            scene.geoms[i].rgba[:] = (0.3, 0.6, 1.0, 0.35)
 
     def finish(self) -> Path | None:
         if self.renderer is None or not self.frames:

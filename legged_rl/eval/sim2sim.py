@@ -21,7 +21,7 @@ import numpy as np
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.kinds import command_kind
-from legged_rl.eval.motion import params_with_clip
+from legged_rl.eval.motion import MotionSchedule, params_with_clip
 from legged_rl.eval.policy import Policy, load_policy
 from legged_rl.eval.robot import Robot
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
@@ -143,7 +143,12 @@ def evaluate(
     scorers = [SurvivalScorer(), kind.scorer(params), EffortScorer(), EstimateScorer()]
     out_dir.mkdir(parents=True, exist_ok=True)
     mcap_path = out_dir / "rollout.mcap"
-    video = VideoRecorder(sim.robot, out_dir / "video.mp4", settings.video_fps) if settings.video else None
+    video = None
+    if settings.video and isinstance(schedule, MotionSchedule):  # the robot beside its reference
+        ghost = lambda: schedule.reference_qpos(sim.robot)  # noqa: E731
+        video = VideoRecorder(sim.robot, out_dir / "video.mp4", 30, 640, 480, ghost=ghost)
+    elif settings.video:
+        video = VideoRecorder(sim.robot, out_dir / "video.mp4", settings.video_fps)
     with McapLog(_tmp(mcap_path)) as log:
         episodes = rollout(
             sim.policy,
