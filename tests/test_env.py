@@ -7,9 +7,9 @@ import torch
 from conftest import small_config
 
 from legged_rl import registry
+from legged_rl.config import REPO_ROOT
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.config import REPO_ROOT
 from legged_rl.motion.data import motion_data_dir
 from legged_rl.train import make_env
 
