@@ -195,6 +195,9 @@ class Runner(OnPolicyRunner):
         curriculum = self.env.terrain.curriculum
         if curriculum is not None:  # a resumed rough-terrain run goes on from the rows it reached
             saved["terrain_levels"] = torch.from_numpy(curriculum.levels.copy())
+        command_state = self.env.commands.state_dict()
+        if command_state:  # e.g. a tracker's failure statistics per start phase
+            saved["command_state"] = command_state
         atomic_torch_save(saved, Path(path))
         self.logger.save_model(path, self.current_learning_iteration)
 
@@ -208,6 +211,8 @@ class Runner(OnPolicyRunner):
             ) from err
         self.current_learning_iteration = int(loaded.get("iterations_done", loaded["iter"] + 1))
         self._restore_terrain_levels(loaded.get("terrain_levels"))
+        if "command_state" in loaded:
+            self.env.commands.load_state_dict(loaded["command_state"])
         return loaded.get("infos")
 
     def _restore_terrain_levels(self, saved: torch.Tensor | None) -> None:

@@ -110,3 +110,21 @@ def test_short_tracking_training_raises_the_tracking_reward(clip_path: Path, tmp
     body = [v for _, v in scalars["Episode_Reward/motion_body_pos"]]
     first, last = np.mean(body[:3]), np.mean(body[-3:])
     assert last > 1.3 * first, f"body-position tracking reward went {first:.4f} -> {last:.4f}"
+
+
+def test_resume_keeps_the_adaptive_samplers_failure_statistics(clip_path: Path, tmp_path: Path) -> None:
+    from legged_rl.train import Runner, latest_checkpoint, load_run_config, rsl_rl_config
+
+    run = tmp_path / "run"
+    train(tracking_config(clip_path, "max_iterations=2", "algo.num_steps_per_env=8", f"run_dir={run}"))
+    saved = torch.load(latest_checkpoint(run), weights_only=True)["command_state"]["sampler"]
+    cfg = load_run_config(run)
+    runner = Runner(make_env(cfg), rsl_rl_config(cfg), log_dir=str(tmp_path / "b"), progress=False)
+    fresh = runner.env.commands.sampler.state_dict()
+    assert any(not torch.equal(saved[k], fresh[k]) for k in saved if isinstance(saved[k], torch.Tensor))
+    runner.load(str(latest_checkpoint(run)))
+    restored = runner.env.commands.sampler.state_dict()
+    for key, value in saved.items():
+        assert (
+            torch.equal(value, restored[key]) if isinstance(value, torch.Tensor) else value == restored[key]
+        )
