@@ -27,7 +27,7 @@ from legged_rl.eval.robot import Robot
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
 from legged_rl.eval.scorers import EffortScorer, EstimateScorer, SurvivalScorer, estimate_errors
 from legged_rl.logging.mcap_log import McapLog
-from legged_rl.sim.model import ModelError
+from legged_rl.sim.model import ModelError, resolve_asset
 from legged_rl.terrain import TerrainGrid
 
 
@@ -128,8 +128,14 @@ class EvalSettings:
 def evaluate(
     policy_path: Path, out_dir: Path, model_path: Path | None = None, settings: EvalSettings | None = None
 ) -> dict:
-    """Run seeded episodes, write report.json + rollout.mcap (+ video.mp4), return the report."""
+    """Run seeded episodes, write report.json + rollout.mcap (+ video.mp4), return the report.
+    Without `model_path` a velocity policy runs on its training model and a tracker on the robot's
+    sim2sim target (Menagerie's full-mesh G1) where its contract names one."""
     settings = settings or EvalSettings()
+    if model_path is None:
+        contract = load_policy(Path(policy_path))[1]
+        if contract.command_kind == "motion" and contract.target_model:
+            model_path = resolve_asset(contract.target_model)
     sim = Sim2Sim(policy_path, model_path)
     c = sim.contract
     kind = command_kind(c.command_kind)
