@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from legged_rl.terms.observations import quat_multiply
+
 
 def _error(message: str) -> Exception:
     from legged_rl.motion.clip import MotionError  # clip imports this module
@@ -33,19 +35,8 @@ def quat_conj(q: np.ndarray) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product `a * b` (apply `b`, then `a`), broadcast over leading axes."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
+quat_mul = quat_multiply
+"""Hamilton product `a * b` (apply `b`, then `a`), broadcast over leading axes (the shared terms')."""
 
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:

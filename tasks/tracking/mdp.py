@@ -20,30 +20,16 @@ from __future__ import annotations
 import torch
 
 from legged_rl.envs.math import yaw_angle, yaw_quat
+from legged_rl.terms.observations import quat_conjugate, quat_multiply
 
 # --------------------------------------------------------------------------------------------------
 # Quaternion helpers (w x y z, broadcasting over leading dimensions)
 # --------------------------------------------------------------------------------------------------
 
 
-def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Hamilton product a ⊗ b of quaternions (..., 4): rotate by b, then by a."""
-    aw, ax, ay, az = a.unbind(-1)
-    bw, bx, by, bz = b.unbind(-1)
-    return torch.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        dim=-1,
-    )
-
-
-def quat_conj(q: torch.Tensor) -> torch.Tensor:
-    """Conjugate (..., 4): the inverse of a unit quaternion."""
-    return torch.cat([q[..., :1], -q[..., 1:]], dim=-1)
+# The Hamilton product and the conjugate are the shared array code of the observation terms.
+quat_mul = quat_multiply
+quat_conj = quat_conjugate
 
 
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
