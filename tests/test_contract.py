@@ -158,7 +158,7 @@ def test_unknown_kind_is_refused_in_one_line(contract: Contract) -> None:
     meta = {**contract.to_metadata(), KEY_PREFIX + "command": json.dumps({"kind": "x", "params": {}})}
     with pytest.raises(ContractError) as err:
         Contract.from_metadata(meta)
-    assert str(err.value) == "command kind 'x' is unknown to this evaluator (known: velocity)"
+    assert str(err.value) == "command kind 'x' is unknown to this evaluator (known: motion, velocity)"
 
 
 # --- a new command kind is one schedule class, one scorer class and a validator -------------
