@@ -217,7 +217,7 @@ def _hold_policy(contract: Contract, path: Path, params: dict) -> Path:
 def test_a_registered_kind_drives_and_scores_the_plain_evaluation(
     hold_kind, contract: Contract, tmp_path: Path
 ) -> None:
-    assert kinds.known_kinds() == ("hold", "velocity")
+    assert kinds.known_kinds() == ("hold", "motion", "velocity")
     policy = _hold_policy(contract, tmp_path / "hold.onnx", {"command": [0.4, 0.0, 0.0]})
     settings = EvalSettings(seed=0, episodes=2, duration_s=1.0, video=False)
     report = evaluate(policy, tmp_path / "eval", settings=settings)
