@@ -184,3 +184,11 @@ def test_eval_motion_override_tracks_another_clip(tracker: Path, tmp_path: Path)
     assert report["frames_tracked"] <= 100  # 2 s at 50 Hz, not the embedded 4 s clip
     bad = ["eval", str(tracker / "policy.onnx"), "--motion", str(tmp_path / "missing.npz"), "--no-video"]
     assert main(bad) == 2
+
+
+def test_the_shipped_walk_tracker_still_tracks_its_whole_clip_on_menagerie(tmp_path: Path) -> None:
+    policy = Path(__file__).resolve().parents[1] / "assets/policies/tracking_g1_walk/policy.onnx"
+    report = evaluate(policy, tmp_path, settings=EvalSettings(seed=0, episodes=1, video=False))
+    assert "menagerie" in report["model"]
+    assert report["success"] and report["frames_tracked"] == 507
+    assert report["mpjpe_anchor_mm"] < 50.0
