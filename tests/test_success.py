@@ -90,13 +90,15 @@ def test_zero_policy_falls_on_the_menagerie_g1(tmp_path: Path) -> None:
 
 
 SHIPPED = sorted(POLICIES.glob("*/policy.onnx"))
+VELOCITY_SHIPPED = [p for p in SHIPPED if load_policy(p)[1].command_kind == "velocity"]
+"""The success protocol judges velocity policies; trackers are judged in tests/test_tracking_eval.py."""
 
 
 def test_pretrained_policies_are_shipped() -> None:
     assert SHIPPED, f"no */policy.onnx under {POLICIES}"
 
 
-@pytest.mark.parametrize("policy", SHIPPED, ids=[p.parent.name for p in SHIPPED])
+@pytest.mark.parametrize("policy", VELOCITY_SHIPPED, ids=[p.parent.name for p in VELOCITY_SHIPPED])
 def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> None:
     contract = load_policy(policy)[1]
     assert contract.target_model, "a shipped policy names the model it was judged on"

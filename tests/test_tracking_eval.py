@@ -186,9 +186,21 @@ def test_eval_motion_override_tracks_another_clip(tracker: Path, tmp_path: Path)
     assert main(bad) == 2
 
 
-def test_the_shipped_walk_tracker_still_tracks_its_whole_clip_on_menagerie(tmp_path: Path) -> None:
-    policy = Path(__file__).resolve().parents[1] / "assets/policies/tracking_g1_walk/policy.onnx"
+POLICIES = Path(__file__).resolve().parents[1] / "assets" / "policies"
+SHIPPED_TRACKERS = sorted(POLICIES.glob("tracking_*/policy.onnx"))
+
+
+def test_a_tracker_is_shipped() -> None:
+    assert SHIPPED_TRACKERS, f"no tracking_*/policy.onnx under {POLICIES}"
+
+
+@pytest.mark.parametrize("policy", SHIPPED_TRACKERS, ids=[p.parent.name for p in SHIPPED_TRACKERS])
+def test_a_shipped_tracker_still_tracks_its_whole_clip_on_menagerie(policy: Path, tmp_path: Path) -> None:
     report = evaluate(policy, tmp_path, settings=EvalSettings(seed=0, episodes=1, video=False))
+    shipped = json.loads((policy.parent / "eval_report.json").read_text())
     assert "menagerie" in report["model"]
-    assert report["success"] and report["frames_tracked"] == 507
+    assert report["success"] and report["frames_tracked"] == shipped["frames_tracked"]
     assert report["mpjpe_anchor_mm"] < 50.0
+    # Episode 0 of the shipped report, same seed: equal up to another CPU's float rounding.
+    first = shipped["per_episode"][0]
+    assert report["mpjpe_anchor_mm"] == pytest.approx(first["mpjpe_anchor_mm"], rel=1e-2)
