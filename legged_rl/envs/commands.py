@@ -11,6 +11,7 @@ from __future__ import annotations
 import torch
 
 from legged_rl.config import CommandConfig
+from legged_rl.eval.contract import velocity_command_block
 
 
 class CommandTerm:
@@ -88,13 +89,9 @@ class VelocityCommand(CommandTerm):
 
     def contract(self) -> dict:
         c = self.cfg
-        return {
-            "kind": self.kind,
-            "params": {
-                "lin_vel_x": list(c.lin_vel_x),
-                "lin_vel_y": list(c.lin_vel_y),
-                "ang_vel_yaw": list(c.ang_vel_yaw),
-                "resample_s": c.resample_s,
-                "standing_fraction": c.standing_fraction,
-            },
+        ranges = {
+            "lin_vel_x": list(c.lin_vel_x),
+            "lin_vel_y": list(c.lin_vel_y),
+            "ang_vel_yaw": list(c.ang_vel_yaw),
         }
+        return velocity_command_block(ranges, c.resample_s, c.standing_fraction)
