@@ -21,10 +21,26 @@ class UnsafeCheckpointError(UserError):
     """A checkpoint that names code to run when unpickled: refused, never loaded."""
 
 
+def partial_path(path: Path) -> Path:
+    """Where `path` is written before its atomic rename: hidden, so a glob for the real files
+    (`model_*.pt`) never picks up a write that a killed process left unfinished."""
+    return path.with_name(f".{path.name}.tmp")
+
+
 def atomic_torch_save(obj: object, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
+    tmp = partial_path(path)
     torch.save(obj, tmp)
     os.replace(tmp, path)
+
+
+def remove_partial_writes(folder: Path, names: tuple[str, ...]) -> list[Path]:
+    """Delete the unfinished writes (see `partial_path`) of files named like `names` (globs) that a
+    killed run left in `folder`; returns what was deleted. Only our own names: another tool's
+    temp file in the same folder may belong to a write still going on."""
+    removed = [tmp for name in names for tmp in folder.glob(partial_path(Path(name)).name)]
+    for tmp in removed:
+        tmp.unlink(missing_ok=True)
+    return removed
 
 
 def load_checkpoint(path: str | Path) -> dict:

@@ -7,10 +7,16 @@ model, an MJCF that does not load) prints one line and exits 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 EXIT_USAGE = 2
+
+# OpenMP's (torch's) idle threads spin after each parallel region by default; on a few cores they
+# take them from mjbatch's physics threads and from each other (tiny-quad PPO measured at 0.17 of
+# native env throughput spinning, 0.51 passive: docs/benchmarks.md). Read when torch loads.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
@@ -43,12 +49,26 @@ def _cmd_export(args: argparse.Namespace) -> None:
 
 
 def _cmd_eval(args: argparse.Namespace) -> None:
+    from legged_rl.compose import UserError
+    from legged_rl.eval.perturbation import PerturbationError
+
+    try:
+        _run_eval(args)
+    except PerturbationError as err:  # e.g. a --physics-dt that does not divide the control step
+        raise UserError(str(err)) from None
+
+
+def _run_eval(args: argparse.Namespace) -> None:
     from legged_rl.eval.sim2sim import EvalSettings, evaluate
 
     policy = Path(args.policy)
     out = Path(args.out) if args.out else policy.parent / "eval"
+    perturbation = _perturbation(args)
+    if args.robustness:
+        _eval_robustness(policy, out, args)
+        return
     if args.success:
-        _eval_success(policy, out, args)
+        _eval_success(policy, out, args, perturbation)
         return
     if args.track:
         _eval_track(policy, out, args)
@@ -59,6 +79,7 @@ def _cmd_eval(args: argparse.Namespace) -> None:
         duration_s=args.duration,
         video=not args.no_video,
         motion=args.motion,
+        perturbation=perturbation,
     )
     report = evaluate(policy, out, Path(args.model) if args.model else None, settings)
     line = f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
@@ -80,33 +101,75 @@ def _cmd_eval(args: argparse.Namespace) -> None:
     print(f"video: {report['video'] or report['video_note']}")
 
 
-def _eval_success(policy: Path, out: Path, args: argparse.Namespace) -> None:
-    from legged_rl.eval.sim2sim import load_policy
-    from legged_rl.eval.success import sim2sim_success
-    from legged_rl.sim.model import resolve_asset
+PERTURBATION_OPTIONS = {
+    "physics_dt": "physics_dt_s",
+    "friction_scale": "friction_scale",
+    "payload_kg": "payload_kg",
+    "kp_scale": "kp_scale",
+    "latency_steps": "latency_steps",
+}
+"""The eval options that change the robot, and the `Perturbation` field each sets."""
 
-    contract = load_policy(policy)[1]
-    target = args.model or contract.target_model or contract.default_model
-    report = sim2sim_success(policy, out, resolve_asset(target), seed=args.seed, video=not args.no_video)
+
+def _perturbation(args: argparse.Namespace):
+    from legged_rl.compose import UserError
+    from legged_rl.eval.perturbation import Perturbation
+
+    given = {k: getattr(args, k) for k in PERTURBATION_OPTIONS if getattr(args, k) is not None}
+    flags = ", ".join("--" + k.replace("_", "-") for k in given)
+    if given and args.track:
+        raise UserError(f"--track walks the nominal robot; drop {flags}")
+    if given and args.robustness:
+        raise UserError(f"--robustness runs its own standard settings; drop {flags}")
+    return Perturbation(**{PERTURBATION_OPTIONS[k]: v for k, v in given.items()})
+
+
+def _target_model(args: argparse.Namespace):
+    """--model as given, else the contract's target (or training) model."""
+    from legged_rl.eval.robot import contract_model
+    from legged_rl.eval.sim2sim import load_policy
+
+    if args.model:
+        return contract_model(args.model) if args.model.startswith("pkg://") else Path(args.model)
+    contract = load_policy(Path(args.policy))[1]
+    return contract_model(contract.target_model or contract.default_model)
+
+
+def _eval_success(policy: Path, out: Path, args: argparse.Namespace, perturbation) -> None:
+    from legged_rl.eval.sim2sim import report_name
+    from legged_rl.eval.success import sim2sim_success
+
+    target = _target_model(args)
+    report = sim2sim_success(
+        policy, out, target, seed=args.seed, video=not args.no_video, perturbation=perturbation
+    )
     v = report["verdict"]
     verdict = "PASS" if v["success"] else "FAIL"
+    changed = perturbation.changes()
+    on = report_name(target, out) + (f" with {changed}" if changed else "")
     print(
-        f"sim2sim success: {verdict} on {target}: falls {v['falls']}/{v['episodes']}, "
+        f"sim2sim success: {verdict} on {on}: falls {v['falls']}/{v['episodes']}, "
         f"lin vel RMSE {v['lin_vel_rmse_mps']:.3f} m/s (< {v['criteria']['max_lin_vel_rmse_mps']}), "
-        f"yaw rate RMSE {v['yaw_rate_rmse_radps']:.3f} rad/s (< {v['criteria']['max_yaw_rate_rmse_radps']})"
+        f"yaw rate RMSE {v['yaw_rate_rmse_radps']:.3f} rad/s (< {v['criteria']['max_yaw_rate_rmse_radps']}); "
+        f"criteria from {v['criteria']['source']}"
     )
     print(f"report: {out / 'report.json'}")
 
 
-def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
-    from legged_rl.eval.sim2sim import load_policy
-    from legged_rl.eval.track import TrackSettings, evaluate_track
-    from legged_rl.sim.model import resolve_asset
+def _eval_robustness(policy: Path, out: Path, args: argparse.Namespace) -> None:
+    from legged_rl.eval.robustness import format_table, robustness
 
-    contract = load_policy(policy)[1]
-    target = args.model or contract.target_model or contract.default_model
+    summary = robustness(policy, out, _target_model(args), seed=args.seed)
+    print(f"sim2sim robustness of {summary['policy']} on {summary['model']}:")
+    print(format_table(summary))
+    print(f"report: {out / 'robustness_report.json'}")
+
+
+def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
+    from legged_rl.eval.track import TrackSettings, evaluate_track
+
     settings = TrackSettings(seed=args.seed, speed_mps=args.speed)
-    report = evaluate_track(policy, out, resolve_asset(target), settings)
+    report = evaluate_track(policy, out, _target_model(args), settings)
     for walk in report["tracks"]:
         passed = walk["difficulty_passed"]
         means = ", ".join(f"{k} {v:.3g}" for k, v in walk["passed_means"].items())
@@ -155,9 +218,16 @@ def _cmd_bench(args: argparse.Namespace) -> None:
     from legged_rl.bench.throughput import format_table, run_benchmark, write_json
 
     report = run_benchmark(
-        args.robot, args.num_envs, args.seconds, args.skip_mjx, args.skip_ppo, verbose=True
+        args.robot,
+        args.num_envs,
+        args.seconds,
+        args.skip_mjx,
+        args.skip_ppo,
+        mjx_env_counts=args.mjx_env_counts,
+        **({"row_timeout_s": args.row_timeout} if args.row_timeout is not None else {}),
+        verbose=True,
     )
-    print(format_table(report))
+    print(format_table(report))  # a part that timed out is a cell and a note; the exit code stays 0
     if args.json:
         write_json(report, Path(args.json))
         print(f"json: {args.json}")
@@ -187,13 +257,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--success",
         action="store_true",
-        help="the sim2sim success protocol (10 x 20 s, fixed command ranges) on the robot's target model",
+        help="the sim2sim success protocol (the contract's, else 10 x 20 s over the training command "
+        "ranges) on the robot's target model; it sets its own episodes, so --episodes/--duration are ignored",
     )
     p.add_argument(
         "--track",
         action="store_true",
         help="walk seeded tracks of rising difficulty (rough, slopes, stairs, blocks) on the target model",
     )
+    p.add_argument(
+        "--robustness",
+        action="store_true",
+        help="the success protocol nominally and under a standard set of changes (physics dt 0.001, "
+        "friction 0.5x/1.5x, 10%% payload, kp/kd 0.8x, 1 step latency); writes robustness_report.json",
+    )
+    p.add_argument("--physics-dt", type=float, help="physics step, s (must divide the control step)")
+    p.add_argument("--friction-scale", type=float, help="factor on every geom's sliding friction")
+    p.add_argument("--payload-kg", type=float, help="mass added to the floating base, kg")
+    p.add_argument("--kp-scale", type=float, help="factor on the contract's PD gains kp and kd")
+    p.add_argument("--latency-steps", type=int, help="control steps the action reaches the actuators late")
     p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
     p.add_argument("--motion", help="a tracker: track this clip instead of the one in the policy")
     p.set_defaults(func=_cmd_eval)
@@ -216,6 +298,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the results and the machine description here")
     p.add_argument("--skip-mjx", action="store_true", help="leave out the MJX env (slow to compile)")
     p.add_argument("--skip-ppo", action="store_true", help="leave out end-to-end PPO")
+    p.add_argument(
+        "--mjx-env-counts", nargs="+", type=int, help="measure MJX only at these env counts (default: all)"
+    )
+    p.add_argument(
+        "--row-timeout",
+        type=float,
+        help="seconds each part of a row (native, ppo, mjx) may take before it is reported as a timeout"
+        " (default: 300)",
+    )
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser(

@@ -186,6 +186,9 @@ class VelocityTaskConfig(TaskConfig):
     """For `feet_clearance`: swing-foot height above the terrain to reach."""
     deviation_joints: list[str] = field(default_factory=list)
     """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
+    success_command_ranges: dict[str, list[float]] | None = None
+    """Command ranges of the sim2sim success protocol (the exported contract's `success` block),
+    {lin_vel_x, lin_vel_y, ang_vel_yaw: [lo, hi]}; None: the training ranges in `commands`."""
 
 
 @dataclass

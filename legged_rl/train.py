@@ -19,7 +19,7 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import distributed, registry
-from legged_rl.checkpoint import atomic_torch_save, load_checkpoint
+from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, partial_path, remove_partial_writes
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import REPO_ROOT, TrainConfig, task_schema
 from legged_rl.distributed import DistInfo
@@ -28,6 +28,7 @@ from legged_rl.logging.progress import ProgressBar
 
 CONFIG_FILE = "config.yaml"
 _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
+RUN_FILES = ("model_*.pt", CONFIG_FILE)  # what a run writes atomically into its folder
 
 
 ALGORITHMS = ("ppo", "dreamwaq", "distillation")
@@ -198,6 +199,10 @@ class Runner(OnPolicyRunner):
         command_state = self.env.commands.state_dict()
         if command_state:  # e.g. a tracker's failure statistics per start phase
             saved["command_state"] = command_state
+        # Logs first: a run killed after this checkpoint still has the curves of every iteration in it.
+        flush = getattr(self.logger.writer, "flush", None)
+        if callable(flush):
+            flush()
         atomic_torch_save(saved, Path(path))
         self.logger.save_model(path, self.current_learning_iteration)
 
@@ -243,7 +248,7 @@ class StudentRunner(Runner, DistillationRunner):
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
+    tmp = partial_path(path)
     tmp.write_text(text)
     os.replace(tmp, path)
 
@@ -318,6 +323,7 @@ def _train(cfg: TrainConfig, info: DistInfo) -> Path:
         )
     if info.is_main:  # only rank 0 writes the run folder
         run_dir.mkdir(parents=True, exist_ok=True)
+        remove_partial_writes(run_dir, RUN_FILES)  # a killed run's unfinished checkpoint or config
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
 
     if info.enabled:

@@ -126,10 +126,12 @@ def main() -> None:
         )
         if args.stop_at_first and v["success"]:
             break
+    criteria = report["verdict"]["criteria"] if rows else {}
     if args.json:
-        args.json.write_text(
-            json.dumps({"run": str(args.run), "target": str(target), "rows": rows}, indent=2)
-        )
+        result = {"run": str(args.run), "target": str(target), "criteria": criteria, "rows": rows}
+        args.json.write_text(json.dumps(result, indent=2))
+    if args.plot and rows:
+        plot_curve(args.run, rows, args.plot, criteria)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""`legged-rl bench`: a tiny run has every key, finite positive rates and ratios that are their quotients.
+"""`legged-rl bench`: a tiny run has every key, finite positive rates and ratios that are their quotients;
+a part that never finishes is a timeout, and the bench goes on.
 
 No wall-clock comparisons: the machine is shared, so which path is faster is not a test's business.
 """
@@ -13,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from legged_rl.bench.throughput import RATIOS, RECORD_KEYS, run_benchmark
+from legged_rl.bench import throughput
+from legged_rl.bench.throughput import PARTS, RATIOS, RECORD_KEYS, run_benchmark
 from legged_rl.compose import UserError
 
 MACHINE_KEYS = {"cpu_model", "cores", "python", "mujoco", "jax", "torch", "date"}
@@ -45,19 +47,64 @@ def test_tiny_run_has_every_key_and_consistent_ratios(tiny_report: dict) -> None
     for key in (*NATIVE_RATES, "ppo_sps"):
         assert _positive_finite(record[key]), (key, record[key])
     assert record["ppo_iterations"] >= 1  # after the warm-up iteration
-    # MJX skipped: null, not zero, and no note (nothing failed).
+    # MJX skipped: null, not zero, and no note (nothing failed or timed out).
     assert record["mjx_sps"] is None and record["mjx_compile_s"] is None and record["note"] is None
+    assert record["timed_out"] == []
     _check_ratios(record)
     json.dumps(tiny_report, allow_nan=False)  # plain JSON: no NaN or infinity sneaks in
 
 
-def test_mjx_that_cannot_finish_is_null_with_a_note() -> None:
-    # A timeout stands in for a configuration too big for the machine: recorded, not raised.
-    report = run_benchmark(["tiny_quad"], [4], 0.1, skip_mjx=False, skip_ppo=True, mjx_timeout_s=0.5)
+FAKE_RATE = 1000.0
+
+
+def _fake_parts(monkeypatch: pytest.MonkeyPatch, stall: set[tuple[str, str]]) -> None:
+    """Child processes that answer at once with FAKE_RATE, or, for (robot, part) in `stall`, never."""
+
+    def command(part: str, robot: str, num_envs: int, seconds: float, ppo_min_iterations: int) -> list[str]:
+        if (robot, part) in stall:
+            return [sys.executable, "-c", "import time; time.sleep(600)"]
+        reply = {"values": dict.fromkeys(PARTS[part], FAKE_RATE), "notes": []}
+        return [sys.executable, "-c", f"print({json.dumps(json.dumps(reply))})"]
+
+    monkeypatch.setattr(throughput, "part_command", command)
+
+
+def test_a_part_that_hangs_is_a_timeout_and_the_rest_is_measured(monkeypatch: pytest.MonkeyPatch) -> None:
+    _fake_parts(monkeypatch, stall={("tiny_quad", "mjx")})
+    report = run_benchmark(["tiny_quad"], [4], 0.1, skip_mjx=False, skip_ppo=False, row_timeout_s=1.0)
     (record,) = report["results"]
+    assert record["timed_out"] == ["mjx"] and record["note"] == "mjx: timeout after 1 s"
     assert record["mjx_sps"] is None and record["native_over_mjx"] is None
-    assert "mjx: timed out" in record["note"]
-    assert _positive_finite(record["native_sps"])
+    # The parts before and after the hung one were measured (mjx runs last, so nothing was lost).
+    assert record["native_sps"] == FAKE_RATE and record["ppo_sps"] == FAKE_RATE
+    assert record["ppo_ratio"] == pytest.approx(1.0)
+
+
+def test_cli_reports_a_timeout_prints_every_row_and_exits_0(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    from legged_rl.cli import main
+
+    _fake_parts(monkeypatch, stall={("tiny_quad", "mjx")})
+    out = tmp_path / "bench.json"
+    argv = ["bench", "--robot", "tiny_quad", "g1_feet", "--num-envs", "4", "--seconds", "0.1"]
+    assert main([*argv, "--skip-ppo", "--row-timeout", "1", "--json", str(out)]) == 0
+    stdout = capsys.readouterr().out
+    tiny, g1 = _table_row(stdout, "tiny_quad"), _table_row(stdout, "g1_feet")
+    assert tiny["mjx"] == "timeout" and tiny["compile s"] == "timeout" and tiny["native/mjx"] == "-"
+    assert tiny["native"] == "1k" and g1["mjx"] == "1k" and g1["native/mjx"] == "1"
+    assert "- tiny_quad x 4: mjx: timeout after 1 s" in stdout
+    records = {r["robot"]: r for r in json.loads(out.read_text())["results"]}
+    assert records["tiny_quad"]["timed_out"] == ["mjx"] and records["g1_feet"]["timed_out"] == []
+
+
+def test_mjx_env_counts_limit_mjx_and_add_their_rows(monkeypatch: pytest.MonkeyPatch) -> None:
+    _fake_parts(monkeypatch, stall=set())
+    report = run_benchmark(["tiny_quad"], [8], 0.1, skip_mjx=False, skip_ppo=True, mjx_env_counts=[4])
+    by_envs = {r["num_envs"]: r for r in report["results"]}
+    assert sorted(by_envs) == [4, 8]
+    assert by_envs[4]["mjx_sps"] == FAKE_RATE and by_envs[8]["mjx_sps"] is None
+    assert by_envs[8]["native_sps"] == FAKE_RATE and by_envs[8]["note"] is None
 
 
 def test_unknown_robot_is_a_user_error() -> None:

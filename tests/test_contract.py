@@ -1,4 +1,5 @@
-"""The metadata contract v4: the `command` block, reading v2/v3 files, and the command-kind registry."""
+"""The metadata contract v5: the `command` block, the v5 fields (held-joint mode, latency, reset,
+success), reading v2-v4 files, and the command-kind registry."""
 
 from __future__ import annotations
 
@@ -14,11 +15,15 @@ from legged_rl.config import REPO_ROOT
 from legged_rl.eval import kinds
 from legged_rl.eval.contract import (
     CONTRACT_VERSION,
+    FIELD_SINCE,
     KEY_PREFIX,
     LEGACY_COMMAND_KEYS,
+    OLDER_VELOCITY_RESET,
     READABLE_VERSIONS,
     Contract,
     ContractError,
+    success_block,
+    validate_success,
 )
 from legged_rl.eval.policy import load_policy
 from legged_rl.eval.schedules import CommandSchedule
@@ -51,31 +56,84 @@ def contract() -> Contract:
 
 
 def _legacy(contract: Contract, version: int) -> dict[str, str]:
-    """`contract` as a v2 or v3 exporter wrote it: velocity fields instead of the command block."""
+    """`contract` as a v2, v3 or v4 exporter wrote it: without the fields added since, and (v2, v3)
+    with velocity fields instead of the command block."""
     meta = contract.to_metadata()
-    del meta[KEY_PREFIX + "command"]
-    params = dict(contract.command_params)
     meta[KEY_PREFIX + "version"] = json.dumps(version)
-    meta[KEY_PREFIX + "command_resample_s"] = json.dumps(params.pop("resample_s"))
-    meta[KEY_PREFIX + "standing_fraction"] = json.dumps(params.pop("standing_fraction"))
-    meta[KEY_PREFIX + "command_ranges"] = json.dumps(params)
-    if version < 3:
-        del meta[KEY_PREFIX + "estimates"], meta[KEY_PREFIX + "privileged"]
+    for name, since in FIELD_SINCE.items():
+        if since > version:
+            del meta[KEY_PREFIX + name]
+    if version < 4:
+        del meta[KEY_PREFIX + "command"]
+        params = dict(contract.command_params)
+        meta[KEY_PREFIX + "command_resample_s"] = json.dumps(params.pop("resample_s"))
+        meta[KEY_PREFIX + "standing_fraction"] = json.dumps(params.pop("standing_fraction"))
+        meta[KEY_PREFIX + "command_ranges"] = json.dumps(params)
     return meta
 
 
+SUCCESS_RANGES = {"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [-0.3, 0.3], "ang_vel_yaw": [-1.0, 1.0]}
+
+
+@pytest.fixture(scope="module")
+def v5(contract: Contract) -> Contract:
+    """The shipped policy's contract with every v5 field as a fresh export writes it."""
+    return dataclasses.replace(
+        contract,
+        held_joints_mode="servoed",
+        action_latency_steps=[0, 1],
+        reset={"base_yaw_rad": [-np.pi, np.pi], "joint_pos_noise_rad": 0.1, "base_vel_noise": 0.1},
+        success=success_block(SUCCESS_RANGES),
+    )
+
+
 def test_versions() -> None:
-    assert CONTRACT_VERSION == 4 and READABLE_VERSIONS == (2, 3, 4)
+    assert CONTRACT_VERSION == 5 and READABLE_VERSIONS == (2, 3, 4, 5)
 
 
-def test_v4_round_trips(contract: Contract) -> None:
-    meta = contract.to_metadata()
-    assert json.loads(meta[KEY_PREFIX + "version"]) == 4
-    assert json.loads(meta[KEY_PREFIX + "command"]) == contract.command
+def test_v5_round_trips(v5: Contract) -> None:
+    meta = v5.to_metadata()
+    assert json.loads(meta[KEY_PREFIX + "version"]) == 5
+    assert json.loads(meta[KEY_PREFIX + "command"]) == v5.command
     assert not [k for k in LEGACY_COMMAND_KEYS if KEY_PREFIX + k in meta]
-    assert Contract.from_metadata(meta) == contract
+    assert json.loads(meta[KEY_PREFIX + "success"]) == {
+        "episodes": 10,
+        "duration_s": 20.0,
+        "command_ranges": SUCCESS_RANGES,
+        "max_lin_vel_rmse_mps": 0.2,
+        "max_yaw_rate_rmse_radps": 0.3,
+    }
+    assert Contract.from_metadata(meta) == v5
     # Every value survives JSON: the metadata of the read-back contract is the same text.
     assert Contract.from_metadata(meta).to_metadata() == meta
+
+
+@pytest.mark.parametrize("name", [k for k, since in FIELD_SINCE.items() if since == 5])
+def test_v5_file_missing_a_v5_field_is_refused(v5: Contract, name: str) -> None:
+    meta = v5.to_metadata()
+    del meta[KEY_PREFIX + name]
+    with pytest.raises(ContractError, match=f"lacks 'legged_rl.{name}'"):
+        Contract.from_metadata(meta)
+
+
+def test_v4_file_upgrades_with_what_older_exports_did(v5: Contract) -> None:
+    meta = _legacy(v5, 4)
+    assert KEY_PREFIX + "success" not in meta and KEY_PREFIX + "reset" not in meta
+    upgraded = Contract.from_metadata(meta)
+    assert upgraded.version == 5
+    assert upgraded.held_joints_mode == "" and upgraded.action_latency_steps is None
+    assert (
+        upgraded.reset
+        == OLDER_VELOCITY_RESET
+        == {
+            "base_yaw_rad": [-np.pi, np.pi],
+            "joint_pos_noise_rad": 0.1,
+            "base_vel_noise": 0.1,
+        }
+    )
+    assert upgraded.success == {}
+    assert upgraded == dataclasses.replace(v5, held_joints_mode="", action_latency_steps=None, success={})
+    assert Contract.from_metadata(upgraded.to_metadata()) == upgraded
 
 
 def test_shipped_v2_policy_reads_as_a_velocity_command(contract: Contract) -> None:
@@ -85,15 +143,16 @@ def test_shipped_v2_policy_reads_as_a_velocity_command(contract: Contract) -> No
     assert contract.command == VELOCITY
     assert contract.command_kind == "velocity"
     assert contract.estimates == [] and contract.privileged == {}
+    assert contract.success == {} and contract.reset == OLDER_VELOCITY_RESET
 
 
-@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("version", [2, 3, 4])
 def test_older_versions_are_upgraded_to_the_command_block(contract: Contract, version: int) -> None:
     meta = _legacy(contract, version)
     upgraded = Contract.from_metadata(meta)
     assert upgraded == contract
     assert upgraded.command == VELOCITY
-    # The upgraded contract writes v4, which reads back the same.
+    # The upgraded contract writes v5, which reads back the same.
     assert Contract.from_metadata(upgraded.to_metadata()) == contract
 
 
@@ -104,11 +163,61 @@ def test_older_version_missing_a_velocity_field_is_refused(contract: Contract) -
         Contract.from_metadata(meta)
 
 
-@pytest.mark.parametrize("version", [1, 5, "4", None])
+@pytest.mark.parametrize("version", [1, 6, "5", None, True])
 def test_unreadable_version_is_refused(contract: Contract, version) -> None:
     meta = {**contract.to_metadata(), KEY_PREFIX + "version": json.dumps(version)}
     with pytest.raises(ContractError, match="this evaluator reads"):
         Contract.from_metadata(meta)
+
+
+def _success(**changes) -> dict:
+    return {**success_block(SUCCESS_RANGES), **changes}
+
+
+BAD_SUCCESS = {
+    "not a dict": [10, 20.0],
+    "lacks episodes": {k: v for k, v in _success().items() if k != "episodes"},
+    "unknown key": _success(min_survival_s=20.0),
+    "episodes 0": _success(episodes=0),
+    "episodes not whole": _success(episodes=2.5),
+    "episodes a bool": _success(episodes=True),
+    "duration 0": _success(duration_s=0.0),
+    "threshold a string": _success(max_lin_vel_rmse_mps="0.2"),
+    "negative threshold": _success(max_yaw_rate_rmse_radps=-0.3),
+    "ranges lack an axis": _success(command_ranges={"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [0.0, 0.0]}),
+    "range reversed": _success(command_ranges={**SUCCESS_RANGES, "ang_vel_yaw": [1.0, -1.0]}),
+    "range of one": _success(command_ranges={**SUCCESS_RANGES, "lin_vel_y": [0.3]}),
+}
+
+
+@pytest.mark.parametrize("block", BAD_SUCCESS.values(), ids=BAD_SUCCESS.keys())
+def test_bad_success_block_is_refused_in_one_line(v5: Contract, block) -> None:
+    meta = {**v5.to_metadata(), KEY_PREFIX + "success": json.dumps(block)}
+    with pytest.raises(ContractError, match="contract 'success") as err:
+        Contract.from_metadata(meta)
+    assert "\n" not in str(err.value)
+
+
+def test_success_block_is_for_velocity_policies_only() -> None:
+    validate_success({}, "motion")
+    with pytest.raises(ContractError, match="'success' is for velocity policies; a motion policy's must be"):
+        validate_success(success_block(SUCCESS_RANGES), "motion")
+
+
+BAD_V5_FIELDS = {
+    "held_joints_mode": ("locked", "'held_joints_mode'"),
+    "action_latency_steps": ([1, 0], "'action_latency_steps'"),
+    "reset": ({"base_yaw_rad": [0.0, 0.0]}, "'reset'"),
+}
+
+
+@pytest.mark.parametrize("name", BAD_V5_FIELDS)
+def test_bad_v5_field_is_refused_in_one_line(v5: Contract, name: str) -> None:
+    value, message = BAD_V5_FIELDS[name]
+    meta = {**v5.to_metadata(), KEY_PREFIX + name: json.dumps(value)}
+    with pytest.raises(ContractError, match=message) as err:
+        Contract.from_metadata(meta)
+    assert "\n" not in str(err.value)
 
 
 def _params(**changes) -> dict:

@@ -1,7 +1,10 @@
-"""ONNX export: parity with torch, one self-contained file, the contract round-trips, normaliser inside."""
+"""ONNX export: parity with torch, one self-contained file, the contract round-trips and fits
+docs/contract.schema.json, normaliser inside."""
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import fields
 from pathlib import Path
 
@@ -10,7 +13,10 @@ import onnx
 import onnxruntime as ort
 import pytest
 import torch
+from conftest import small_config
 
+from legged_rl.compose import UserError
+from legged_rl.config import REPO_ROOT
 from legged_rl.eval.contract import CONTRACT_VERSION, KEY_PREFIX, LEGACY_COMMAND_KEYS, Contract
 from legged_rl.export.onnx_export import (
     PARITY_TOLERANCE,
@@ -85,7 +91,7 @@ def test_metadata_contract_round_trips(run) -> None:
     assert [t["name"] for t in contract.observation] == [t.name for t in cfg.task.policy_obs]
     assert contract == build_contract(cfg, env)
     # v4: the command is a {kind, params} block; the v3 velocity-only fields are gone.
-    assert contract.version == CONTRACT_VERSION == 4
+    assert contract.version == CONTRACT_VERSION == 5
     assert not [k for k in LEGACY_COMMAND_KEYS if KEY_PREFIX + k in meta]
     c = cfg.task.commands
     assert contract.command == {
@@ -98,6 +104,127 @@ def test_metadata_contract_round_trips(run) -> None:
             "standing_fraction": c.standing_fraction,
         },
     }
+    # v5: how training held joints, delayed actions and reset; the success protocol. The tiny quad
+    # sets no success ranges, so it is judged on its training ranges.
+    assert contract.held_joints_mode == "servoed"
+    assert contract.action_latency_steps == list(cfg.task.randomization.action_latency_steps)
+    assert contract.reset == {
+        "base_yaw_rad": [-math.pi, math.pi],
+        "joint_pos_noise_rad": cfg.task.reset_joint_noise_rad,
+        "base_vel_noise": cfg.task.reset_base_vel_noise,
+    }
+    assert cfg.task.success_command_ranges is None
+    assert contract.success == {
+        "episodes": 10,
+        "duration_s": 20.0,
+        "command_ranges": {
+            k: list(v) for k, v in contract.command_params.items() if k.startswith(("lin", "ang"))
+        },
+        "max_lin_vel_rmse_mps": 0.2,
+        "max_yaw_rate_rmse_radps": 0.3,
+    }
+
+
+def test_quadruped_is_judged_on_its_success_ranges_not_its_training_ones() -> None:
+    cfg = small_config("task=velocity_flat_quadruped")
+    contract = build_contract(cfg, make_env(cfg, num_envs=1))
+    assert contract.command_params["lin_vel_y"] == [-0.5, 0.5]
+    assert contract.success["command_ranges"] == {
+        "lin_vel_x": [-1.0, 1.0],
+        "lin_vel_y": [-0.3, 0.3],
+        "ang_vel_yaw": [-1.0, 1.0],
+    }
+    assert contract.action_latency_steps == [0, 1]
+    cfg.task.success_command_ranges = {"lin_vel_x": [-1.0, 1.0]}
+    with pytest.raises(UserError, match="task.success_command_ranges has") as err:
+        build_contract(cfg, make_env(cfg, num_envs=1))
+    assert "\n" not in str(err.value)
+
+
+# --- docs/contract.schema.json, checked by the subset of JSON Schema it uses (no jsonschema in .venv)
+
+SCHEMA = json.loads((REPO_ROOT / "docs/contract.schema.json").read_text())
+SCHEMA_KEYWORDS = {
+    "$schema", "$id", "title", "description", "type", "const", "enum", "properties", "required",
+    "additionalProperties", "items", "minItems", "maxItems", "maxProperties", "minimum",
+    "exclusiveMinimum", "minLength", "anyOf",
+}  # fmt: skip
+JSON_TYPES = {
+    "object": lambda v: isinstance(v, dict),
+    "array": lambda v: isinstance(v, list),
+    "string": lambda v: isinstance(v, str),
+    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "number": lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+    "null": lambda v: v is None,
+}
+
+
+def schema_errors(value, schema: dict, where: str = "") -> list[str]:
+    """Where `value` breaks `schema` (the keywords above only; any other keyword is an error)."""
+    unknown = set(schema) - SCHEMA_KEYWORDS
+    if unknown:
+        return [f"{where}: schema keywords {sorted(unknown)} are not checked"]
+    if "anyOf" in schema and all(schema_errors(value, s, where) for s in schema["anyOf"]):
+        return [f"{where}: fits none of anyOf"]
+    if "type" in schema and not JSON_TYPES[schema["type"]](value):
+        return [f"{where}: {value!r} is not {schema['type']}"]
+    errors = []
+    checks = {
+        "const": lambda c: value == c,
+        "enum": lambda e: value in e,
+        "minimum": lambda m: value >= m,
+        "exclusiveMinimum": lambda m: value > m,
+        "minItems": lambda n: len(value) >= n,
+        "maxItems": lambda n: len(value) <= n,
+        "maxProperties": lambda n: len(value) <= n,
+        "minLength": lambda n: len(value) >= n,
+        "required": lambda keys: set(keys) <= set(value),
+    }
+    errors += [
+        f"{where}: fails {k}={schema[k]!r}" for k, ok in checks.items() if k in schema and not ok(schema[k])
+    ]
+    properties = schema.get("properties", {})
+    if schema.get("additionalProperties") is False and set(value) - set(properties):
+        errors.append(f"{where}: unexpected keys {sorted(set(value) - set(properties))}")
+    for key, sub in properties.items():
+        if isinstance(value, dict) and key in value:
+            errors += schema_errors(value[key], sub, f"{where}.{key}")
+    if "items" in schema:
+        for i, item in enumerate(value):
+            errors += schema_errors(item, schema["items"], f"{where}[{i}]")
+    return errors
+
+
+def _decoded(meta: dict[str, str]) -> dict:
+    return {k.removeprefix(KEY_PREFIX): json.loads(v) for k, v in meta.items() if k.startswith(KEY_PREFIX)}
+
+
+def test_schema_names_every_contract_field() -> None:
+    assert SCHEMA["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    assert set(SCHEMA["properties"]) == set(SCHEMA["required"]) == {f.name for f in fields(Contract)}
+
+
+def test_fresh_export_fits_the_schema(run) -> None:
+    _, _, policy = run
+    assert schema_errors(_decoded(read_metadata(policy)), SCHEMA) == []
+
+
+BREAKS_SCHEMA = {
+    "a missing field": lambda d: d.pop("success"),
+    "an unknown field": lambda d: d.update(action_clip=1.0),
+    "a wrong type": lambda d: d.update(control_dt_s="0.02"),
+    "an unknown held-joint mode": lambda d: d.update(held_joints_mode="locked"),
+    "a success block lacking a key": lambda d: d["success"].pop("episodes"),
+    "a latency range of one": lambda d: d.update(action_latency_steps=[1]),
+}
+
+
+@pytest.mark.parametrize("break_it", BREAKS_SCHEMA.values(), ids=BREAKS_SCHEMA.keys())
+def test_schema_refuses_a_broken_contract(run, break_it) -> None:
+    _, _, policy = run
+    decoded = _decoded(read_metadata(policy))
+    break_it(decoded)
+    assert schema_errors(decoded, SCHEMA)
 
 
 def test_dynamic_batch(run) -> None:

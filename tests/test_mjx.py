@@ -106,3 +106,49 @@ def test_rsl_rl_ppo_trains_on_mjx_backend(tmp_path: Path) -> None:
     curves = read_run_scalars(run_segments(run))
     assert [s for s, _ in curves["Loss/surrogate"]] == [0, 1, 2]
     assert curves["Perf/mjx_compile_s"][0][1] > 0.0
+
+
+@pytest.mark.slow  # four MJX compiles: about a minute on an idle 2-core machine
+def test_cpu_chunks_step_the_same_physics_as_one_batch() -> None:
+    # The chunked programs (the CPU deadlock workaround) must be the same physics: 12 envs in 3
+    # chunks of 4 against one batch of 12, with a per-env model field and a reset of some envs.
+    code = textwrap.dedent(
+        """
+        import jax
+        jax.config.update("jax_enable_x64", True)
+        import numpy as np
+        from legged_rl.config import REPO_ROOT
+        from legged_rl.sim import mjx as mjx_backend
+        from legged_rl.sim.model import build_model
+
+        counts = (64, 128, 256, 1000, 1024, 257)
+        assert [mjx_backend.num_chunks(n, 128) for n in counts] == [1, 1, 2, 8, 8, 257]
+        model = build_model(REPO_ROOT / "assets/robots/tiny_quad/tiny_quad.xml")
+        rng = np.random.default_rng(0)
+        n = 12
+        qpos = np.tile(model.key_qpos[0], (n, 1))
+        qpos[:, 7:] += rng.uniform(-0.1, 0.1, (n, 8))
+        ctrls = model.key_ctrl[0] + rng.uniform(-0.3, 0.3, (6, n, 8))
+        friction = rng.uniform(0.3, 1.2, n)
+
+        def run(chunk):
+            mjx_backend.CPU_CHUNK_ENVS = chunk
+            b = mjx_backend.MjxBackend(model, n)
+            b.expand("geom_friction")[:, :, 0] = friction[:, None]
+            b.reset_to(np.arange(n), qpos, np.zeros((n, model.nv)))
+            for k, c in enumerate(ctrls):
+                b.set_ctrl(c)
+                b.step(4)
+                if k == 2:
+                    b.reset_to(np.array([1, 5, 10]), qpos[[1, 5, 10]], np.zeros((3, model.nv)))
+            return b.num_chunks, np.asarray(b.qpos)
+
+        chunks, chunked = run(4)
+        whole_chunks, whole = run(128)
+        print(chunks, whole_chunks, float(np.abs(chunked - whole).max()), float(np.abs(whole - qpos).max()))
+        """
+    )
+    chunks, whole_chunks, diff, moved = _python(["-c", code]).strip().splitlines()[-1].split()
+    assert (chunks, whole_chunks) == ("3", "1")
+    assert float(moved) > 1e-3, "the robots did not move"
+    assert float(diff) <= 1e-12, diff  # the same per-env arithmetic, only batched differently

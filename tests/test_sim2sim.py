@@ -220,6 +220,7 @@ class _FakeRobot:
         self.contract = type("C", (), {"control_dt_s": 0.5})()
         self.command = np.zeros(3)
         self.steps = 0
+        self.exploded = False
 
     def reset(self) -> None:
         self.steps = 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -71,13 +72,44 @@ def test_pooled_rmse_weights_episodes_by_their_length() -> None:
     assert pooled_rmse(episodes, "lin_vel_rmse_mps") == pytest.approx(np.sqrt(0.75))
 
 
-def test_command_ranges_cover_the_issue_minimum() -> None:
-    humanoid, quadruped = criteria_for("g1_legs"), criteria_for("quadruped")
-    assert humanoid.command_ranges["lin_vel_x"] == [-0.5, 1.0]
-    assert quadruped.command_ranges["lin_vel_x"] == [-1.0, 1.0]
-    for c in (humanoid, quadruped):
-        assert c.command_ranges["lin_vel_y"] == [-0.3, 0.3] and c.command_ranges["ang_vel_yaw"] == [-1.0, 1.0]
-        assert c.episodes == 10 and c.duration_s == 20.0
+def test_criteria_come_from_the_contract_success_block(tiny_run: Path) -> None:
+    contract = load_policy(tiny_run / "policy.onnx")[1]
+    block = {
+        "episodes": 3,
+        "duration_s": 7.5,
+        "command_ranges": {"lin_vel_x": [-0.4, 0.8], "lin_vel_y": [-0.2, 0.2], "ang_vel_yaw": [-0.5, 0.5]},
+        "max_lin_vel_rmse_mps": 0.25,
+        "max_yaw_rate_rmse_radps": 0.35,
+    }
+    criteria = criteria_for(dataclasses.replace(contract, success=block))
+    assert criteria == SuccessCriteria(3, 7.5, block["command_ranges"], 0.25, 0.35, source="contract.success")
+
+
+def test_criteria_without_a_success_block_are_the_training_ranges(tiny_run: Path) -> None:
+    contract = dataclasses.replace(load_policy(tiny_run / "policy.onnx")[1], success={})
+    criteria = criteria_for(contract)
+    params = contract.command_params
+    assert criteria.source == "training ranges"
+    assert criteria.command_ranges == {k: params[k] for k in ("lin_vel_x", "lin_vel_y", "ang_vel_yaw")}
+    assert (criteria.episodes, criteria.duration_s) == (10, 20.0)
+    assert (criteria.max_lin_vel_rmse_mps, criteria.max_yaw_rate_rmse_radps) == (0.2, 0.3)
+    # Same robot name, other training ranges: other criteria (no robot-name heuristic).
+    wider = {**params, "lin_vel_x": [-2.0, 2.0]}
+    other = dataclasses.replace(contract, command={"kind": "velocity", "params": wider})
+    assert criteria_for(other).command_ranges["lin_vel_x"] == [-2.0, 2.0]
+    verdict = judge({"per_episode": [_episode(False, 0.1, 0.1)], "falls": 0, "episodes": 1}, criteria)
+    assert verdict["criteria"]["source"] == "training ranges"
+
+
+def test_success_protocol_runs_what_the_contract_says(tiny_run: Path, tmp_path: Path) -> None:
+    from test_eval_robustness import TINY_SUCCESS, with_success_block
+
+    policy = with_success_block(tiny_run, tmp_path / "policy.onnx", TINY_SUCCESS)
+    report = sim2sim_success(policy, tmp_path / "eval")
+    assert report["episodes"] == 1 and report["duration_s"] == 0.2
+    assert report["command_ranges"] == TINY_SUCCESS["command_ranges"]
+    assert report["verdict"]["criteria"]["source"] == "contract.success"
+    assert report["verdict"]["criteria"]["max_lin_vel_rmse_mps"] == 0.5
 
 
 def test_zero_policy_falls_on_the_menagerie_g1(tmp_path: Path) -> None:
@@ -104,13 +136,14 @@ def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> 
     assert contract.target_model, "a shipped policy names the model it was judged on"
     report = sim2sim_success(policy, tmp_path, resolve_asset(contract.target_model))
     assert report["verdict"]["success"], report["verdict"]
-    # The numbers it shipped with (`eval_report.json`, written by an older evaluator from the v2
-    # contract): bitwise on the machine class they were recorded on; the tolerance lets another
-    # CPU's float rounding through, not a change of protocol.
+    # The numbers it shipped with (`eval_report.json`): bitwise on the machine class they were
+    # recorded on; the tolerance lets another CPU's float rounding through, not a change of protocol
+    # (an evaluator that changes the numbers on purpose regenerates the shipped reports).
     shipped = json.loads((policy.parent / "eval_report.json").read_text())
-    assert report["falls"] == shipped["falls"]
+    regenerate = f"{policy.parent / 'eval_report.json'} was written by another evaluator: regenerate it"
+    assert report["falls"] == shipped["falls"], regenerate
     for key in ("lin_vel_rmse_mps", "yaw_rate_rmse_radps", "mean_abs_torque_nm", "mean_mech_power_w"):
-        assert report[key] == pytest.approx(shipped[key], rel=1e-3), key
+        assert report[key] == pytest.approx(shipped[key], rel=1e-3), (key, regenerate)
     assert report["verdict"]["lin_vel_rmse_mps"] == pytest.approx(
         shipped["verdict"]["lin_vel_rmse_mps"], rel=1e-3
     )

@@ -180,7 +180,7 @@ def test_eval_motion_override_tracks_another_clip(tracker: Path, tmp_path: Path)
         tmp_path / "o",
         settings=EvalSettings(episodes=1, video=False, motion=str(other)),
     )
-    assert report["motion"] == str(other)
+    assert report["motion"] == "../short.npz"  # relative to the report's folder (outside the repo)
     assert report["frames_tracked"] <= 100  # 2 s at 50 Hz, not the embedded 4 s clip
     bad = ["eval", str(tracker / "policy.onnx"), "--motion", str(tmp_path / "missing.npz"), "--no-video"]
     assert main(bad) == 2

@@ -40,7 +40,7 @@ critic_obs:
   - {name: friction_scale, scale: 1.0}
   - {name: added_mass, scale: 1.0}
 rewards:
-  track_lin_vel_xy: 1.0
+  track_lin_vel_xy: 2.0
   track_ang_vel_z: 1.0
   lin_vel_z: -2.0
   ang_vel_xy: -0.05

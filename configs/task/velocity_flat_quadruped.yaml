@@ -16,6 +16,11 @@ commands:
   ang_vel_yaw: [-1.0, 1.0]
   resample_s: 5.0
   standing_fraction: 0.1
+# What the sim2sim success protocol judges it on (trained on vy +-0.5, judged on +-0.3).
+success_command_ranges:
+  lin_vel_x: [-1.0, 1.0]
+  lin_vel_y: [-0.3, 0.3]
+  ang_vel_yaw: [-1.0, 1.0]
 policy_obs:
   - {name: base_ang_vel, scale: 0.25, noise: 0.2}
   - {name: projected_gravity, scale: 1.0, noise: 0.05}

@@ -2,16 +2,18 @@
 
 Every rate is in physics steps per second (env steps x substeps, summed over envs), so the ratios
 compare like with like: native/raw is the cost of the env's Python/torch work around the physics,
-ppo/native the cost of the policy and the update. `legged-rl bench` prints the table; the MJX part
-runs in a subprocess (`python -m legged_rl.bench.throughput mjx ROBOT NUM_ENVS SECONDS`) so that a
-configuration too big for the machine's memory or time is recorded as null with a note, not a crash.
+ppo/native the cost of the policy and the update. `legged-rl bench` prints the table.
+
+Each part of a row (native: raw, rollout ref and env; ppo; mjx) runs in a child process of its own
+(`python -m legged_rl.bench.throughput PART ROBOT NUM_ENVS SECONDS`) under a time limit, so a part
+that runs out of memory, fails or never finishes (MJX on a CPU can deadlock: docs/benchmarks.md) is
+recorded as null with a note ("mjx: timeout after 300 s") and the bench goes on with the next.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import gc
 import io
 import itertools
 import json
@@ -59,11 +61,19 @@ RECORD_KEYS = (
     "mjx_compile_s",
     *RATIOS,
     "ppo_iterations",
+    "timed_out",
     "note",
 )
 ACTION_AMPLITUDE = 0.1  # small random actions: the robots move and some fall, so resets are exercised
 ACTION_POOL = 16  # pre-drawn actions, cycled, so drawing them is not timed as env work
-MJX_TIMEOUT_S = 900.0  # compile + warm-up + measurement of one MJX configuration
+# One part of one row: MJX compile + warm-up + measurement, or PPO's warm-up iteration + measurement.
+# Ten minutes of nothing was a hang (the MJX-on-CPU deadlock), not a slow configuration.
+ROW_TIMEOUT_S = 300.0
+PARTS = {  # part: the record keys its child process fills
+    "native": ("raw_rollout_sps", "rollout_ref_sps", "native_sps"),
+    "ppo": ("ppo_sps", "ppo_iterations"),
+    "mjx": ("mjx_sps", "mjx_compile_s"),
+}
 
 T = TypeVar("T")
 
@@ -186,24 +196,65 @@ def ppo_sps(env: LeggedEnv, seconds: float, min_iterations: int = 1) -> tuple[fl
     return len(iteration_s) * steps / sum(iteration_s), len(iteration_s)
 
 
-def mjx_worker(robot: str, num_envs: int, seconds: float) -> dict:
-    """In the subprocess: MJX env steps/s after compile, and the backend's compile time."""
+# ----- the parts, each in a child process -----
+def native_part(robot: str, num_envs: int, seconds: float) -> tuple[dict, list[str]]:
+    """Raw mjbatch, mujoco.rollout and the native env, in that order, on one env's model and state."""
+    notes: list[str] = []
+    env = _attempt("env", notes, lambda: make_env(env_config(robot, num_envs)))
+    if env is None:
+        return {}, notes
+    # Raw loops first: they start from the env's fresh reset state.
+    values = {
+        "raw_rollout_sps": _attempt("raw", notes, lambda: raw_rollout_sps(env, seconds)),
+        "rollout_ref_sps": _attempt("rollout", notes, lambda: rollout_ref_sps(env, seconds)),
+        "native_sps": _attempt("native", notes, lambda: env_sps(env, seconds)),
+    }
+    return values, notes
+
+
+def ppo_part(robot: str, num_envs: int, seconds: float, min_iterations: int) -> tuple[dict, list[str]]:
+    notes: list[str] = []
+    env = _attempt("env", notes, lambda: make_env(env_config(robot, num_envs)))
+    ppo = None if env is None else _attempt("ppo", notes, lambda: ppo_sps(env, seconds, min_iterations))
+    return dict(zip(PARTS["ppo"], ppo or (None, None), strict=True)), notes
+
+
+def mjx_part(robot: str, num_envs: int, seconds: float) -> tuple[dict, list[str]]:
+    """MJX env steps/s after compile, and the backend's compile time."""
     env = make_env(env_config(robot, num_envs, backend="mjx"))
     sps = env_sps(env, seconds)  # its warm-up compiles the step; the reset compiled at construction
-    return {"mjx_sps": sps, "mjx_compile_s": env.backend.compile_time_s}
+    return {"mjx_sps": sps, "mjx_compile_s": env.backend.compile_time_s}, []
 
 
-def mjx_sps(robot: str, num_envs: int, seconds: float, timeout_s: float) -> tuple[dict, str | None]:
-    """Run `mjx_worker` in a subprocess: an out-of-memory kill or a timeout becomes a note."""
-    cmd = [sys.executable, "-m", "legged_rl.bench.throughput", "mjx", robot, str(num_envs), str(seconds)]
-    empty = {"mjx_sps": None, "mjx_compile_s": None}
+def part_command(part: str, robot: str, num_envs: int, seconds: float, ppo_min_iterations: int) -> list[str]:
+    """The child process that measures one part of one row and prints it as one JSON line."""
+    cmd = [sys.executable, "-m", "legged_rl.bench.throughput", part, robot, str(num_envs), str(seconds)]
+    return [*cmd, "--ppo-min-iterations", str(ppo_min_iterations)]
+
+
+def child_env() -> dict[str, str]:
+    """The environment of the parts: torch's OpenMP threads wait passively, as `legged-rl train`
+    runs them (legged_rl/cli.py), whoever called the bench; the caller's own setting wins."""
+    return {"OMP_WAIT_POLICY": "PASSIVE", **os.environ}
+
+
+def run_part(
+    part: str, robot: str, num_envs: int, seconds: float, timeout_s: float, ppo_min_iterations: int = 1
+) -> tuple[dict, list[str], bool]:
+    """One part in its child process: (values, notes, timed out). A crash or a hang becomes a note."""
+    cmd = part_command(part, robot, num_envs, seconds, ppo_min_iterations)
+    empty = dict.fromkeys(PARTS[part])
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        return empty, f"mjx: timed out after {timeout_s:.0f} s"
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=child_env())
+    except subprocess.TimeoutExpired:  # subprocess.run has killed it: a deadlocked child ends too
+        return empty, [f"{part}: timeout after {timeout_s:g} s"], True
     if done.returncode != 0:
-        return empty, f"mjx: {_failure(done)}"
-    return json.loads(done.stdout.strip().splitlines()[-1]), None
+        return empty, [f"{part}: {_failure(done)}"], False
+    try:
+        reply = json.loads(done.stdout.strip().splitlines()[-1])
+    except (IndexError, json.JSONDecodeError):
+        return empty, [f"{part}: no result line in its output"], False
+    return {**empty, **reply["values"]}, reply["notes"], False
 
 
 def _failure(done: subprocess.CompletedProcess) -> str:
@@ -214,9 +265,8 @@ def _failure(done: subprocess.CompletedProcess) -> str:
     return (lines[-1] if lines else f"exit code {done.returncode}")[:300]
 
 
-# ----- one configuration -----
 def _attempt(part: str, notes: list[str], fn: Callable[[], T]) -> T | None:
-    """fn(), or None with a note: one configuration that cannot run must not stop the others."""
+    """fn(), or None with a note: one measurement that cannot run must not stop the others."""
     try:
         return fn()
     except Exception as err:  # MemoryError included
@@ -224,6 +274,7 @@ def _attempt(part: str, notes: list[str], fn: Callable[[], T]) -> T | None:
         return None
 
 
+# ----- one row -----
 def ratio(numerator: float | None, denominator: float | None) -> float | None:
     if numerator is None or denominator is None or denominator <= 0:
         return None
@@ -234,33 +285,27 @@ def bench_one(
     robot: str,
     num_envs: int,
     seconds: float,
-    skip_mjx: bool,
-    skip_ppo: bool,
+    parts: Sequence[str] = tuple(PARTS),
     ppo_min_iterations: int = 1,
-    mjx_timeout_s: float = MJX_TIMEOUT_S,
+    row_timeout_s: float = ROW_TIMEOUT_S,
 ) -> dict:
+    """One robot x num_envs row: each of `parts` in its own child process, one after the other."""
     cfg = env_config(robot, num_envs)
     record: dict[str, Any] = dict.fromkeys(RECORD_KEYS)
     record.update(robot=robot, task=cfg.task.name, num_envs=num_envs, substeps=cfg.robot.decimation)
     record["threads"] = os.cpu_count()
     notes: list[str] = []
-    env = _attempt("env", notes, lambda: make_env(cfg))
-    if env is not None:
-        # Raw loops first: they start from the env's fresh reset state.
-        record["raw_rollout_sps"] = _attempt("raw", notes, lambda: raw_rollout_sps(env, seconds))
-        record["rollout_ref_sps"] = _attempt("rollout", notes, lambda: rollout_ref_sps(env, seconds))
-        record["native_sps"] = _attempt("native", notes, lambda: env_sps(env, seconds))
-        if not skip_ppo:
-            ppo = _attempt("ppo", notes, lambda: ppo_sps(env, seconds, ppo_min_iterations))
-            record["ppo_sps"], record["ppo_iterations"] = ppo or (None, None)
-        del env
-        gc.collect()  # free the native envs before the MJX subprocess needs the memory
-    if not skip_mjx:
-        mjx, note = mjx_sps(robot, num_envs, seconds, mjx_timeout_s)
-        record.update(mjx)
-        notes += [note] if note else []
+    timed_out: list[str] = []
+    for part in parts:
+        values, part_notes, timeout = run_part(
+            part, robot, num_envs, seconds, row_timeout_s, ppo_min_iterations
+        )
+        record.update(values)
+        notes += part_notes
+        timed_out += [part] if timeout else []
     for name, (numerator, denominator) in RATIOS.items():
         record[name] = ratio(record[numerator], record[denominator])
+    record["timed_out"] = timed_out
     record["note"] = "; ".join(notes) or None
     return record
 
@@ -289,6 +334,7 @@ def machine_info() -> dict:
         "cores": os.cpu_count(),
         # torch's intra-op pool shares the cores with mjbatch's; on a loaded machine this matters.
         "torch_threads": torch.get_num_threads(),
+        "omp_wait_policy": child_env()["OMP_WAIT_POLICY"],
         "memory_gib": round(int(memory_kib.split()[0]) / 2**20, 1) if memory_kib else None,
         # Another job on a shared machine shows up here and explains noisy numbers.
         "load_avg_1m": os.getloadavg()[0],
@@ -304,6 +350,16 @@ def machine_info() -> dict:
     }
 
 
+def row_parts(
+    num_envs: int, skip_mjx: bool, skip_ppo: bool, mjx_env_counts: Sequence[int] | None
+) -> list[str]:
+    """Which parts one row measures: native always (every ratio needs it), ppo and mjx unless skipped."""
+    parts = ["native"] + ([] if skip_ppo else ["ppo"])
+    if not skip_mjx and (mjx_env_counts is None or num_envs in mjx_env_counts):
+        parts.append("mjx")
+    return parts
+
+
 def run_benchmark(
     robots: Sequence[str] | None,
     num_envs_list: Sequence[int] | None,
@@ -311,31 +367,42 @@ def run_benchmark(
     skip_mjx: bool,
     skip_ppo: bool,
     *,
+    mjx_env_counts: Sequence[int] | None = None,
     ppo_min_iterations: int = 1,
-    mjx_timeout_s: float = MJX_TIMEOUT_S,
+    row_timeout_s: float = ROW_TIMEOUT_S,
     verbose: bool = False,
 ) -> dict:
-    """Every robot x num_envs configuration: {"machine": ..., "settings": ..., "results": [records]}."""
+    """Every robot x num_envs row: {"machine": ..., "settings": ..., "results": [records]}.
+
+    `mjx_env_counts` limits MJX to those env counts (rows are added for counts not in
+    `num_envs_list`); `row_timeout_s` is the time limit of each part of a row."""
     robots = list(robots or ROBOT_TASKS)
     num_envs_list = list(num_envs_list or DEFAULT_NUM_ENVS)
+    if mjx_env_counts:
+        num_envs_list = sorted(set(num_envs_list) | set(mjx_env_counts))
     for robot in robots:
         env_config(robot, 1)  # an unknown robot fails now, not after minutes of measuring
     if any(n < 1 for n in num_envs_list) or not seconds > 0:
-        raise UserError("--num-envs and --seconds must be positive")
+        raise UserError("--num-envs, --mjx-env-counts and --seconds must be positive")
+    if not row_timeout_s > 0:
+        raise UserError("--row-timeout must be positive")
     report = {
         "machine": machine_info(),
         "settings": {
             "robots": robots,
             "num_envs": num_envs_list,
+            "mjx_env_counts": list(mjx_env_counts) if mjx_env_counts else None,
             "seconds": seconds,
             "skip_mjx": skip_mjx,
             "skip_ppo": skip_ppo,
+            "row_timeout_s": row_timeout_s,
             "unit": "physics steps per second (env steps x substeps, summed over envs)",
         },
         "results": [],
     }
     for robot, num_envs in itertools.product(robots, num_envs_list):
-        record = bench_one(robot, num_envs, seconds, skip_mjx, skip_ppo, ppo_min_iterations, mjx_timeout_s)
+        parts = row_parts(num_envs, skip_mjx, skip_ppo, mjx_env_counts)
+        record = bench_one(robot, num_envs, seconds, parts, ppo_min_iterations, row_timeout_s)
         report["results"].append(record)
         if verbose:
             print(f"bench: {robot} x {num_envs} done", file=sys.stderr, flush=True)
@@ -370,14 +437,22 @@ TABLE_COLUMNS: list[tuple[str, str, Callable[[Any], str]]] = [
 ]
 
 
+def _cell(record: dict, key: str, fmt: Callable[[Any], str]) -> str:
+    """A rate of a part that timed out reads 'timeout', not '-' (skipped or failed)."""
+    timed_out = record.get("timed_out") or []
+    if record[key] is None and any(key in PARTS[part] for part in timed_out):
+        return "timeout"
+    return fmt(record[key])
+
+
 def format_table(report: dict) -> str:
-    """Markdown table, one row per robot x num_envs, then the notes of configurations that failed."""
+    """Markdown table, one row per robot x num_envs, then the notes of parts that failed or timed out."""
     lines = [
         "| " + " | ".join(title for title, _, _ in TABLE_COLUMNS) + " |",
         "|" + "|".join("---" for _ in TABLE_COLUMNS) + "|",
     ]
     for record in report["results"]:
-        lines.append("| " + " | ".join(fmt(record[key]) for _, key, fmt in TABLE_COLUMNS) + " |")
+        lines.append("| " + " | ".join(_cell(record, key, fmt) for _, key, fmt in TABLE_COLUMNS) + " |")
     lines.append("")
     lines.append("Physics steps per second (env steps x substeps); '-' is skipped or failed.")
     for record in report["results"]:
@@ -387,19 +462,29 @@ def format_table(report: dict) -> str:
 
 
 def write_json(report: dict, path: Path) -> None:
+    """Atomically: a bench cut off while writing leaves the previous file, not half of a new one."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> None:
-    """The MJX subprocess: prints one JSON line with mjx_sps and mjx_compile_s."""
-    parser = argparse.ArgumentParser(description="MJX part of `legged-rl bench` (run as a subprocess)")
-    parser.add_argument("part", choices=["mjx"])
+    """A child process of `legged-rl bench`: one part of one row, printed as one JSON line."""
+    parser = argparse.ArgumentParser(description="one part of a `legged-rl bench` row (run as a subprocess)")
+    parser.add_argument("part", choices=list(PARTS))
     parser.add_argument("robot", choices=list(ROBOT_TASKS))
     parser.add_argument("num_envs", type=int)
     parser.add_argument("seconds", type=float)
+    parser.add_argument("--ppo-min-iterations", type=int, default=1)
     args = parser.parse_args(argv)
-    print(json.dumps(mjx_worker(args.robot, args.num_envs, args.seconds)))
+    if args.part == "native":
+        values, notes = native_part(args.robot, args.num_envs, args.seconds)
+    elif args.part == "ppo":
+        values, notes = ppo_part(args.robot, args.num_envs, args.seconds, args.ppo_min_iterations)
+    else:
+        values, notes = mjx_part(args.robot, args.num_envs, args.seconds)
+    print(json.dumps({"values": values, "notes": notes}, allow_nan=False))
 
 
 if __name__ == "__main__":

@@ -50,7 +50,8 @@ class CommandTerm:
 
 
 class VelocityCommand(CommandTerm):
-    """Holds `command` (num_envs, 3) in the base yaw frame; a fraction of resamples stand still."""
+    """Holds `command` (num_envs, 3): (vx, vy) in the base frame and the yaw rate, tracked against the
+    base frame's velocities (not the yaw frame's); a fraction of resamples stand still."""
 
     kind = "velocity"
 

@@ -8,16 +8,46 @@ every field (type, units, frame, since which version).
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
 
-CONTRACT_VERSION = 4
-READABLE_VERSIONS = (2, 3, 4)
+CONTRACT_VERSION = 5
+READABLE_VERSIONS = (2, 3, 4, 5)
 """v2 files lack `estimates` and `privileged` (they default to none); v2 and v3 files carry the
 velocity command as `command_ranges`, `command_resample_s` and `standing_fraction`, which
-`from_metadata` turns into the v4 `command` block."""
+`from_metadata` turns into the v4 `command` block; files before v5 lack `held_joints_mode`,
+`action_latency_steps`, `reset` and `success` (`older_defaults` says what those exports did)."""
 KEY_PREFIX = "legged_rl."
 LEGACY_COMMAND_KEYS = ("command_ranges", "command_resample_s", "standing_fraction")
 """The v2/v3 velocity-only fields the v4 `command` block replaced."""
+FIELD_SINCE = {
+    "estimates": 3,
+    "privileged": 3,
+    "held_joints_mode": 5,
+    "action_latency_steps": 5,
+    "reset": 5,
+    "success": 5,
+}
+"""The version that added each field with a default; a file of that version or later must carry it."""
+HELD_JOINTS_MODES = ("welded", "servoed")
+"""How training held the `held_joints`: welded at `target_pos` (no dofs), or servoed there by PD."""
+VELOCITY_AXES = ("lin_vel_x", "lin_vel_y", "ang_vel_yaw")
+RESET_KEYS = ("base_yaw_rad", "joint_pos_noise_rad", "base_vel_noise")
+OLDER_VELOCITY_RESET = {
+    "base_yaw_rad": [-math.pi, math.pi],
+    "joint_pos_noise_rad": 0.1,
+    "base_vel_noise": 0.1,
+}
+"""What every velocity export before v5 trained with: `TaskConfig`'s reset defaults, which no
+shipped task config overrode, and a heading drawn over the full circle."""
+SUCCESS_PROTOCOL = {
+    "episodes": 10,
+    "duration_s": 20.0,
+    "max_lin_vel_rmse_mps": 0.2,
+    "max_yaw_rate_rmse_radps": 0.3,
+}
+"""The sim2sim success protocol's fixed numbers; the command ranges come from the task."""
+SUCCESS_KEYS = ("episodes", "duration_s", "command_ranges", "max_lin_vel_rmse_mps", "max_yaw_rate_rmse_radps")
 
 
 class ContractError(ValueError):
@@ -64,6 +94,19 @@ class Contract:
     privileged: dict = field(default_factory=dict)
     """For a teacher whose policy reads privileged terms: {foot_bodies, contact_threshold_n,
     height_scan_points, height_scan_offset_m}, so an evaluator can compute them. (Since v3.)"""
+    held_joints_mode: str = ""
+    """How training held `held_joints`: "welded" (locked at target_pos, no dofs) or "servoed" (by
+    their PD law); "" in a file before v5 (not recorded). An evaluator servoes them either way. (Since v5.)"""
+    action_latency_steps: list[int] | None = None
+    """[lo, hi]: training delayed each action by a whole number of control steps drawn uniformly from
+    this range per episode; the evaluator applies none. None in a file before v5. (Since v5.)"""
+    reset: dict = field(default_factory=dict)
+    """Training's randomisation of the default-pose reset: {base_yaw_rad: [lo, hi],
+    joint_pos_noise_rad, base_vel_noise}; the evaluator resets without it. {} for kinds that reset
+    elsewhere (motion: on the reference). (Since v5.)"""
+    success: dict = field(default_factory=dict)
+    """The sim2sim success protocol for a velocity policy: {episodes, duration_s, command_ranges,
+    max_lin_vel_rmse_mps, max_yaw_rate_rmse_radps}; {} for other kinds and files before v5. (Since v5.)"""
 
     @property
     def obs_dim(self) -> int:
@@ -96,20 +139,23 @@ class Contract:
     def from_metadata(cls, meta: dict[str, str]) -> Contract:
         """Read and validate a contract. An older readable version is upgraded to the current
         layout (so the result's `version` is always CONTRACT_VERSION): its velocity fields become
-        the `command` block; fields added since default to none."""
+        the `command` block; fields added since take `older_defaults`."""
         version = _load(meta, "version")
-        if not isinstance(version, int) or version not in READABLE_VERSIONS:
+        if not isinstance(version, int) or isinstance(version, bool) or version not in READABLE_VERSIONS:
             raise ContractError(f"contract version {version}; this evaluator reads {READABLE_VERSIONS}")
         values = {}
         for f in fields(cls):
+            added = FIELD_SINCE.get(f.name, 1)
             if f.name == "command" and version < 4:
                 values["command"] = velocity_command_block(*(_load(meta, k) for k in LEGACY_COMMAND_KEYS))
-            elif KEY_PREFIX + f.name in meta:
+            elif KEY_PREFIX + f.name in meta or version >= added:
                 values[f.name] = _load(meta, f.name)
             elif f.default is MISSING and f.default_factory is MISSING:
                 raise ContractError(
                     f"policy metadata lacks '{KEY_PREFIX + f.name}' (not a legged_rl export?)"
                 )
+        if version < 5:
+            values = {**older_defaults(values), **values}
         values["version"] = CONTRACT_VERSION
         contract = cls(**values)
         contract.validate()
@@ -142,6 +188,21 @@ class Contract:
             if not {"name", "size", "scale"} <= set(term):
                 raise ContractError(f"estimate term {term} lacks name/size/scale")
         validate_command(self.command)
+        if self.held_joints_mode not in (*HELD_JOINTS_MODES, ""):
+            raise ContractError(
+                f"contract 'held_joints_mode' is {self.held_joints_mode!r};"
+                f" it must be one of {HELD_JOINTS_MODES}"
+            )
+        validate_latency(self.action_latency_steps)
+        validate_reset(self.reset)
+        validate_success(self.success, self.command_kind)
+
+
+def older_defaults(values: dict) -> dict:
+    """The v5 fields of a file written before v5, as those exports actually trained: held-joint
+    mode and latency were not recorded; a velocity policy reset with the then-fixed noise."""
+    velocity = values.get("command", {}).get("kind") == "velocity"
+    return {"reset": dict(OLDER_VELOCITY_RESET) if velocity else {}}
 
 
 def velocity_command_block(
@@ -154,6 +215,90 @@ def velocity_command_block(
         "kind": "velocity",
         "params": {**ranges, "resample_s": resample_s, "standing_fraction": standing_fraction},
     }
+
+
+def success_block(command_ranges: dict[str, list[float]]) -> dict:
+    """The `success` block of a velocity policy judged on `command_ranges`."""
+    values = {
+        **SUCCESS_PROTOCOL,
+        "command_ranges": {a: [float(x) for x in command_ranges[a]] for a in VELOCITY_AXES},
+    }
+    return {key: values[key] for key in SUCCESS_KEYS}
+
+
+def validate_success(block: object, command_kind: str) -> None:
+    """{} or, for a velocity policy, exactly SUCCESS_KEYS with positive numbers and [lo, hi] ranges."""
+    if block == {}:
+        return
+    if command_kind != "velocity":
+        raise ContractError(
+            f"contract 'success' is for velocity policies; a {command_kind} policy's must be {{}}"
+        )
+    if not isinstance(block, dict) or set(block) != set(SUCCESS_KEYS):
+        raise ContractError(
+            f"contract 'success' is {block!r}; it must be {{}} or have exactly {SUCCESS_KEYS}"
+        )
+    if not (
+        isinstance(block["episodes"], int)
+        and not isinstance(block["episodes"], bool)
+        and block["episodes"] >= 1
+    ):
+        raise ContractError(
+            f"contract 'success.episodes' is {block['episodes']!r}; it must be an integer >= 1"
+        )
+    for key in ("duration_s", "max_lin_vel_rmse_mps", "max_yaw_rate_rmse_radps"):
+        if not (_is_number(block[key]) and block[key] > 0):
+            raise ContractError(f"contract 'success.{key}' is {block[key]!r}; it must be a number > 0")
+    ranges = block["command_ranges"]
+    if not isinstance(ranges, dict) or set(ranges) != set(VELOCITY_AXES):
+        raise ContractError(
+            f"contract 'success.command_ranges' is {ranges!r}; it must map {VELOCITY_AXES} to [lo, hi]"
+        )
+    for axis in VELOCITY_AXES:
+        if not _is_range(ranges[axis]):
+            raise ContractError(
+                f"contract 'success.command_ranges.{axis}' is {ranges[axis]!r};"
+                " it must be [lo, hi] with lo <= hi"
+            )
+
+
+def validate_reset(block: object) -> None:
+    """{} or exactly RESET_KEYS: a [lo, hi] yaw range and two noise half-widths >= 0."""
+    if block == {}:
+        return
+    if not isinstance(block, dict) or set(block) != set(RESET_KEYS):
+        raise ContractError(f"contract 'reset' is {block!r}; it must be {{}} or have exactly {RESET_KEYS}")
+    if not _is_range(block["base_yaw_rad"]):
+        raise ContractError(
+            f"contract 'reset.base_yaw_rad' is {block['base_yaw_rad']!r}; it must be [lo, hi]"
+        )
+    for key in ("joint_pos_noise_rad", "base_vel_noise"):
+        if not (_is_number(block[key]) and block[key] >= 0):
+            raise ContractError(f"contract 'reset.{key}' is {block[key]!r}; it must be a number >= 0")
+
+
+def validate_latency(steps: object) -> None:
+    """None (not recorded) or [lo, hi] whole control steps with 0 <= lo <= hi."""
+    if steps is None:
+        return
+    ok = isinstance(steps, list) and len(steps) == 2
+    ok = (
+        ok
+        and all(isinstance(k, int) and not isinstance(k, bool) for k in steps)
+        and 0 <= steps[0] <= steps[1]
+    )
+    if not ok:
+        raise ContractError(
+            f"contract 'action_latency_steps' is {steps!r}; it must be [lo, hi] steps, 0 <= lo <= hi"
+        )
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _is_range(r: object) -> bool:
+    return isinstance(r, list) and len(r) == 2 and all(map(_is_number, r)) and r[0] <= r[1]
 
 
 def validate_command(block: object) -> None:

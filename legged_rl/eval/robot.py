@@ -7,6 +7,7 @@ torque limits are imposed on the target's own actuators. numpy + MuJoCo C, no to
 
 from __future__ import annotations
 
+from collections import deque
 from pathlib import Path
 
 import mujoco
@@ -16,7 +17,9 @@ from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import idle_frame
+from legged_rl.eval.perturbation import Perturbation
 from legged_rl.sim.model import (
+    PACKAGE_SCHEME,
     HeldJoints,
     ModelError,
     map_joints,
@@ -31,25 +34,40 @@ class Robot:
     """`reset`, then `step` once per control step; `state()` is what the observation terms read."""
 
     def __init__(
-        self, contract: Contract, model_path: Path | None = None, terrain: TerrainGrid | None = None
+        self,
+        contract: Contract,
+        model_path: str | Path | None = None,
+        terrain: TerrainGrid | None = None,
+        perturbation: Perturbation | None = None,
     ) -> None:
         c = self.contract = contract
-        self.model_path = Path(model_path) if model_path else resolve_asset(c.default_model)
-        self.held = HeldJoints(**c.held_joints)
+        self.model_path = _model_file(model_path, c.default_model)
+        named = str(model_path) if model_path is not None else c.default_model
+        self.model_name = named if named.startswith(PACKAGE_SCHEME) else str(self.model_path)
+        """What reports call the model: its file, or its `pkg://` name."""
+        self.perturbation = p = perturbation or Perturbation()
+        dt, self.substeps = p.physics_substeps(c.control_dt_s, c.sim_dt_s)
+        kp, kd = p.scaled_gains(c.kp, c.kd)
+        held_kp, held_kd = p.scaled_gains(c.held_joints["kp"], c.held_joints["kd"])
+        self.held = HeldJoints(**{**c.held_joints, "kp": held_kp.tolist(), "kd": held_kd.tolist()})
         self.model, self.joints = prepare_model(
             self.model_path,
             c.joint_names,
-            c.kp,
-            c.kd,
+            kp,
+            kd,
             c.torque_limit,
-            c.sim_dt_s,
+            dt,
             edit=terrain.add_to_spec if terrain is not None else None,
             held=self.held,
             integrator=c.integrator,
         )
+        # As in training: a diverging simulation is caught and counted as a fall, never silently
+        # reset by MuJoCo to the model's initial pose.
+        self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
         self.terrain = terrain
         self.held_map = map_joints(self.model, self.held.names)
         self.root_qpos, self.root_dof = root_joint_adr(self.model)
+        p.apply(self.model, base_body=root_body(self.model))
         self.data = mujoco.MjData(self.model)
         self.default_joint_pos = np.array(c.default_joint_pos)
         self.action_scale = np.array(c.action_scale)
@@ -58,6 +76,18 @@ class Robot:
         self.motion = idle_frame(c.command_params) if c.command_kind == "motion" else None
         """A tracker's reference at this step (the motion schedule sets it): see `eval/motion.py`."""
         self.last_action = np.zeros(c.num_actions)
+        """The policy's own previous output (what the `last_action` term reads, latency or not)."""
+        self.pending_actions: deque[np.ndarray] = deque()
+        """Actions sent but not yet at the actuators (`latency_steps` of them once running)."""
+        self.applied_action = np.zeros(c.num_actions)
+        """The action the actuators followed during the last control step."""
+        self.substep_torque = np.zeros((0, c.num_actions))
+        """(substeps, joints) actuator torque applied during each physics substep of the last
+        control step, N·m: the PD law on that substep's starting state, clipped to the limit."""
+        self.substep_joint_vel = np.zeros((0, c.num_actions))
+        """(substeps, joints) joint velocity the torque of each substep was computed at, rad/s."""
+        self.exploded = False
+        """The simulation went non-finite or unstable since the last reset (a fall)."""
         self.step_count = 0
         """Control steps since the last reset (the stride clock reads it)."""
         feet = c.privileged.get("foot_bodies", [])
@@ -87,6 +117,13 @@ class Robot:
         d.qpos[self.held_map.qpos_adr] = self.held.target_pos
         d.ctrl[self.held_map.actuator_ids] = self.held.target_pos
         self.last_action[:] = 0.0
+        self.applied_action[:] = 0.0
+        self.pending_actions = deque(
+            np.zeros(self.contract.num_actions) for _ in range(self.perturbation.latency_steps)
+        )
+        self.substep_torque = np.zeros((0, self.contract.num_actions))
+        self.substep_joint_vel = np.zeros((0, self.contract.num_actions))
+        self.exploded = False
         self.step_count = 0
         mujoco.mj_forward(m, d)
 
@@ -141,11 +178,29 @@ class Robot:
         return forces
 
     def step(self, action: np.ndarray) -> None:
-        """Apply one action for one control step (decimation physics substeps)."""
-        self.data.ctrl[self.joints.actuator_ids] = self.default_joint_pos + self.action_scale * action
-        for _ in range(self.contract.decimation):
-            mujoco.mj_step(self.model, self.data)
+        """Apply one action for one control step (`substeps` physics steps), `latency_steps` control
+        steps late. A step whose simulation goes non-finite or unstable is undone (so what is read
+        afterwards stays finite) and marks the robot `exploded`."""
         self.last_action = np.asarray(action, dtype=np.float64).copy()
+        self.pending_actions.append(self.last_action)
+        self.applied_action = self.pending_actions.popleft()
+        m, d = self.model, self.data
+        d.ctrl[self.joints.actuator_ids] = self.default_joint_pos + self.action_scale * self.applied_action
+        before = _get_state(m, d)
+        torque, joint_vel = [], []
+        for _ in range(self.substeps):
+            joint_vel.append(d.qvel[self.joints.dof_adr].copy())
+            mujoco.mj_step(m, d)  # its forward pass computes this substep's actuator force
+            if _unstable(d):
+                mujoco.mj_setState(m, d, before, STATE)
+                mujoco.mj_forward(m, d)
+                self.exploded = True
+                joint_vel.pop()
+                break
+            torque.append(d.actuator_force[self.joints.actuator_ids].copy())
+        n = self.contract.num_actions
+        self.substep_torque = np.array(torque).reshape(-1, n)
+        self.substep_joint_vel = np.array(joint_vel).reshape(-1, n)
         self.step_count += 1
 
     def push(self, velocity_xy: np.ndarray) -> None:
@@ -162,7 +217,10 @@ class Robot:
         return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
     def fallen(self) -> bool:
-        """Base below the contract's height above the ground under it, or tilted past its limit."""
+        """Base below the contract's height above the ground under it, tilted past its limit, or
+        the simulation exploded."""
+        if self.exploded:
+            return True
         height = self.data.qpos[self.root_qpos + 2]
         if self.terrain is not None:  # height above the ground under the base
             height -= float(self.terrain.height_at(self.data.qpos[self.root_qpos : self.root_qpos + 2]))
@@ -178,9 +236,55 @@ class Robot:
         return lin[:2], float(self.data.qvel[self.root_dof + 5])
 
     def joint_torque(self) -> np.ndarray:
-        """Actuator force on each policy joint, N·m (action order)."""
-        return self.data.actuator_force[self.joints.actuator_ids]
+        """(substeps, joints) torque applied on each policy joint during each physics substep of
+        the last control step, N·m (action order)."""
+        return self.substep_torque
 
     def joint_velocity(self) -> np.ndarray:
-        """Velocity of each policy joint, rad/s (action order)."""
+        """Velocity of each policy joint now, rad/s (action order)."""
         return self.data.qvel[self.joints.dof_adr]
+
+    def total_mass_kg(self) -> float:
+        return float(mujoco.mj_getTotalmass(self.model))
+
+
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The full simulation state, warmstart included (what undoing an exploded step restores)."""
+BAD_STATE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+
+
+def _get_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    state = np.empty(mujoco.mj_stateSize(m, STATE))
+    mujoco.mj_getState(m, d, state, STATE)
+    return state
+
+
+def _unstable(d: mujoco.MjData) -> bool:
+    """Non-finite state, or MuJoCo flagged a bad acceleration, velocity or position since the reset."""
+    if any(d.warning[w].number > 0 for w in BAD_STATE_WARNINGS):
+        return True
+    return not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+
+
+def root_body(model: mujoco.MjModel) -> int:
+    """The body of the floating base (the first free joint's)."""
+    free = np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)
+    return int(model.jnt_bodyid[free[0]])
+
+
+def contract_model(name: str) -> str | Path:
+    """A model a contract names, as `Robot` takes it: a `pkg://` name kept (reports print it), a
+    repository-relative path resolved."""
+    return name if name.startswith(PACKAGE_SCHEME) else resolve_asset(name)
+
+
+def _model_file(model: str | Path | None, default: str) -> Path:
+    """The MJCF to load: a `pkg://` name or the contract's default resolved as an asset, any
+    other given path as it is (relative to the working directory)."""
+    if model is None or str(model).startswith(PACKAGE_SCHEME):
+        return resolve_asset(model if model is not None else default)
+    return Path(model)

@@ -9,18 +9,16 @@ when one is due; then the episode ends if the robot fell ("fell") or the schedul
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import mujoco
 import numpy as np
 
+from legged_rl.eval.foxglove import log_body_frames
 from legged_rl.eval.policy import Policy
 from legged_rl.eval.robot import Robot
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
+from legged_rl.eval.video import VideoRecorder
 from legged_rl.logging.mcap_log import McapLog
 
 
@@ -32,6 +30,10 @@ class Pushes:
     speed_mps: float
     """Planar speed added to the base by each kick."""
     rng: np.random.Generator
+
+    def reseed(self, rng: np.random.Generator) -> None:
+        """An episode's own stream of kick directions (see `rollout`)."""
+        self.rng = rng
 
     def due(self, steps_done: int) -> bool:
         return steps_done % self.interval_steps == 0
@@ -52,12 +54,21 @@ class Episode:
     """"fell", "finished" (the schedule's end reached) or "timeout"."""
     pushes: int
     survival_time_s: float
+    exploded: bool = False
+    """The simulation went non-finite or unstable (the episode counts as "fell")."""
     scores: list[dict] = field(default_factory=list)
 
     @property
     def metrics(self) -> dict:
         """Every scorer's metrics in one dict."""
         return {k: v for score in self.scores for k, v in score.items()}
+
+
+def episode_streams(seed: int, episode: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """Episode `episode`'s own random streams, for its commands and for its pushes: the same
+    whatever happened in the episodes before it."""
+    commands, pushes = np.random.SeedSequence([seed, episode]).spawn(2)
+    return np.random.default_rng(commands), np.random.default_rng(pushes)
 
 
 def rollout(
@@ -68,14 +79,20 @@ def rollout(
     *,
     episodes: int,
     max_steps: int,
+    seed: int = 0,
     pushes: Pushes | None = None,
     log: McapLog | None = None,
     video: VideoRecorder | None = None,
 ) -> list[Episode]:
-    """Run `episodes` episodes of at most `max_steps` control steps; the video films the first."""
+    """Run `episodes` episodes of at most `max_steps` control steps; the video films the first.
+    Each episode draws its commands and pushes from its own streams, seeded by (`seed`, index)."""
     dt = robot.contract.control_dt_s
     results, global_step = [], 0
     for index in range(episodes):
+        command_rng, push_rng = episode_streams(seed, index)
+        schedule.reseed(command_rng)
+        if pushes is not None:
+            pushes.reseed(push_rng)
         robot.reset()
         policy.reset()
         schedule.reset(robot, index)
@@ -105,7 +122,7 @@ def rollout(
             if schedule.done(robot):
                 outcome = "finished"
                 break
-        episode = Episode(index, steps, outcome, kicks, steps * dt)
+        episode = Episode(index, steps, outcome, kicks, steps * dt, exploded=robot.exploded)
         episode.scores = [scorer.score(episode) for scorer in scorers]
         results.append(episode)
     return results
@@ -128,7 +145,8 @@ def log_step(
     action: np.ndarray,
     global_step: int,
 ) -> None:
-    """One control step as MCAP messages: base pose, joint positions, command, action."""
+    """One control step as MCAP messages: base pose, joint positions, command, action, and every
+    body's pose as Foxglove frame transforms (for its 3D panel)."""
     t_ns = int(round(global_step * robot.contract.control_dt_s * 1e9))
     d, r = robot.data, robot.root_qpos
     head = {"episode": episode, "step": step}
@@ -144,73 +162,4 @@ def log_step(
     )
     log.record("/command", {**head, **schedule.log_fields(robot.command)}, log_time_ns=t_ns)
     log.record("/action", {**head, "action": action.tolist()}, log_time_ns=t_ns)
-
-
-class VideoRecorder:
-    """MP4 of the first episode where offscreen rendering works; otherwise a note saying why not."""
-
-    def __init__(
-        self,
-        robot: Robot,
-        path: Path,
-        fps: int,
-        width: int = 320,
-        height: int = 240,
-        ghost: Callable[[], np.ndarray] | None = None,
-    ) -> None:
-        self.robot, self.path, self.fps = robot, path, fps
-        self.ghost = ghost
-        """Returns a qpos drawn as a translucent second robot in every frame (a tracker's reference)."""
-        self._ghost_data = mujoco.MjData(robot.model) if ghost is not None else None
-        self.frames: list[np.ndarray] = []
-        self.note = "ok"
-        try:
-            self.renderer = mujoco.Renderer(robot.model, height, width)
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-            self.camera = mujoco.MjvCamera()
-            self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-            self.camera.trackbodyid = int(robot.model.jnt_bodyid[0])
-            self.camera.distance, self.camera.elevation, self.camera.azimuth = 1.2, -20.0, 135.0
-            if ghost is not None:  # frame the robot and the reference a metre to its left
-                self.camera.distance, self.camera.azimuth = 3.5, 120.0
-        except Exception as err:  # no GL: the evaluation is still valid without a video
-            self.renderer = None
-            self.note = f"offscreen rendering unavailable: {str(err).splitlines()[0]}"
-
-    def maybe_capture(self, step: int, control_dt_s: float) -> None:
-        every = max(1, int(round(1.0 / (self.fps * control_dt_s))))
-        if self.renderer is not None and step % every == 0:
-            self.renderer.update_scene(self.robot.data, camera=self.camera)
-            if self.ghost is not None:
-                self._add_ghost()
-            self.frames.append(self.renderer.render().copy())
-
-    def _add_ghost(self) -> None:
-        model, ghost, scene = self.robot.model, self._ghost_data, self.renderer.scene
-        ghost.qpos[:] = self.ghost()
-        mujoco.mj_kinematics(model, ghost)
-        first = scene.ngeom
-        option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
-        mujoco.mjv_addGeoms(model, ghost, option, perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
-        for i in range(first, scene.ngeom):
-            scene.geoms[i].rgba[:] = (0.3, 0.6, 1.0, 0.35)
-
-    def finish(self) -> Path | None:
-        if self.renderer is None or not self.frames:
-            return None
-        self.renderer.close()
-        try:
-            import imageio_ffmpeg
-
-            h, w = self.frames[0].shape[:2]
-            tmp = self.path.with_name(f".{self.path.stem}.tmp.mp4")
-            writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=self.fps, macro_block_size=1)
-            writer.send(None)
-            for frame in self.frames:
-                writer.send(np.ascontiguousarray(frame))
-            writer.close()
-            os.replace(tmp, self.path)
-            return self.path
-        except Exception as err:
-            self.note = f"video encoding failed: {str(err).splitlines()[0]}"
-            return None
+    log_body_frames(log, robot.model, d.qpos, t_ns)

@@ -27,6 +27,11 @@ class CommandSchedule:
         contract's term sizes are checked with)."""
         raise NotImplementedError
 
+    def reseed(self, rng: np.random.Generator) -> None:
+        """An episode's own random stream (the rollout gives each episode one, so an episode's
+        commands do not depend on how the earlier ones went); called before `reset`."""
+        self.rng = rng
+
     def reset(self, robot: Robot, episode: int) -> None:
         """An episode starts; the robot is already in its reset state (a schedule that starts
         from a reference state may move it)."""
@@ -84,7 +89,7 @@ def sample_command(params: dict, rng: np.random.Generator) -> np.ndarray:
 
 class VelocitySchedule(CommandSchedule):
     """The `velocity` kind: a new seeded random command at every episode start and every
-    `resample_s`, as in training. One generator across episodes: same seed, same commands."""
+    `resample_s`, as in training, drawn from the episode's own stream (see `reseed`)."""
 
     def __init__(self, params: dict, control_dt_s: float, rng: np.random.Generator) -> None:
         self.params, self.rng = params, rng

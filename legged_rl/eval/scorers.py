@@ -41,19 +41,21 @@ class Scorer:
 
 
 class SurvivalScorer(Scorer):
-    """How long each episode ran and whether it ended in a fall."""
+    """How long each episode ran and whether it ended in a fall (an exploded simulation is one)."""
 
     def score(self, episode: Episode) -> dict:
         return {
             "episode": episode.index,
             "survival_time_s": episode.survival_time_s,
             "fell": episode.outcome == "fell",
+            "exploded": episode.exploded,
         }
 
     def summarise(self, episodes: list[dict]) -> dict:
         return {
             "survival_time_s": float(np.mean([e["survival_time_s"] for e in episodes])),
             "falls": int(sum(e["fell"] for e in episodes)),
+            "explosions": int(sum(e["exploded"] for e in episodes)),
         }
 
 
@@ -81,24 +83,26 @@ class VelocityScorer(Scorer):
 
 
 class EffortScorer(Scorer):
-    """Mean absolute joint torque (N·m) and mean mechanical power sum |τ·q̇| (W) of the policy joints."""
+    """Mean absolute joint torque (N·m) and mean mechanical power sum |τ·q̇| (W) of the policy joints,
+    over every physics substep: τ is the torque the actuators applied during the substep (the PD law
+    on its starting state, clipped), q̇ the joint velocity it was computed at."""
 
     def __init__(self) -> None:
-        self.torque_abs: list[float] = []
-        self.power: list[float] = []
+        self.torque_abs: list[np.ndarray] = []
+        self.power: list[np.ndarray] = []
 
     def reset(self, robot: Robot) -> None:
         self.torque_abs, self.power = [], []
 
     def after_step(self, robot: Robot) -> None:
-        tau = robot.joint_torque()
-        self.torque_abs.append(float(np.mean(np.abs(tau))))
-        self.power.append(float(np.sum(np.abs(tau * robot.joint_velocity()))))
+        tau = robot.joint_torque()  # (substeps, joints)
+        self.torque_abs.append(np.mean(np.abs(tau), axis=1))
+        self.power.append(np.sum(np.abs(tau * robot.substep_joint_vel), axis=1))
 
     def score(self, episode: Episode) -> dict:
         return {
-            "mean_abs_torque_nm": float(np.mean(self.torque_abs)),
-            "mean_mech_power_w": float(np.mean(self.power)),
+            "mean_abs_torque_nm": float(np.mean(np.concatenate(self.torque_abs))),
+            "mean_mech_power_w": float(np.mean(np.concatenate(self.power))),
         }
 
 

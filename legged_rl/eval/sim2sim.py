@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -22,12 +22,13 @@ from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
+from legged_rl.eval.perturbation import Perturbation
 from legged_rl.eval.policy import Policy, load_policy
-from legged_rl.eval.robot import Robot
+from legged_rl.eval.robot import Robot, contract_model
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
 from legged_rl.eval.scorers import EffortScorer, EstimateScorer, SurvivalScorer, estimate_errors
 from legged_rl.logging.mcap_log import McapLog
-from legged_rl.sim.model import ModelError, resolve_asset
+from legged_rl.sim.model import PACKAGE_SCHEME, REPO_ROOT, ModelError
 from legged_rl.terrain import TerrainGrid
 
 
@@ -37,10 +38,14 @@ class Sim2Sim:
     `Policy` and `Robot`; the protocols use those through `rollout`."""
 
     def __init__(
-        self, policy_path: Path, model_path: Path | None = None, terrain: TerrainGrid | None = None
+        self,
+        policy_path: Path,
+        model_path: str | Path | None = None,
+        terrain: TerrainGrid | None = None,
+        perturbation: Perturbation | None = None,
     ) -> None:
         self.policy = Policy(Path(policy_path))
-        self.robot = Robot(self.policy.contract, model_path, terrain)
+        self.robot = Robot(self.policy.contract, model_path, terrain, perturbation)
 
     @property
     def contract(self) -> Contract:
@@ -117,16 +122,21 @@ class EvalSettings:
     episodes: int = 5
     duration_s: float = 20.0
     video: bool = True
-    video_fps: int = 15
+    video_fps: int = 30
     command_ranges: dict[str, list[float]] | None = None
     """Velocity command ranges {lin_vel_x, lin_vel_y, ang_vel_yaw: [lo, hi]} replacing the
     contract's; None uses the ones the policy was trained with."""
     motion: str | None = None
     """A tracker: another clip to track instead of the one embedded in the policy."""
+    perturbation: Perturbation = field(default_factory=Perturbation)
+    """What is changed about the robot (physics step, friction, payload, gains, latency)."""
 
 
 def evaluate(
-    policy_path: Path, out_dir: Path, model_path: Path | None = None, settings: EvalSettings | None = None
+    policy_path: Path,
+    out_dir: Path,
+    model_path: str | Path | None = None,
+    settings: EvalSettings | None = None,
 ) -> dict:
     """Run seeded episodes, write report.json + rollout.mcap (+ video.mp4), return the report.
     Without `model_path` a velocity policy runs on its training model and a tracker on the robot's
@@ -135,8 +145,8 @@ def evaluate(
     if model_path is None:
         contract = load_policy(Path(policy_path))[1]
         if contract.command_kind == "motion" and contract.target_model:
-            model_path = resolve_asset(contract.target_model)
-    sim = Sim2Sim(policy_path, model_path)
+            model_path = contract_model(contract.target_model)
+    sim = Sim2Sim(policy_path, model_path, perturbation=settings.perturbation)
     c = sim.contract
     kind = command_kind(c.command_kind)
     params = {**c.command_params, **(settings.command_ranges or {})}
@@ -154,7 +164,7 @@ def evaluate(
         ghost = lambda: schedule.reference_qpos(sim.robot)  # noqa: E731
         video = VideoRecorder(sim.robot, out_dir / "video.mp4", 30, 640, 480, ghost=ghost)
     elif settings.video:
-        video = VideoRecorder(sim.robot, out_dir / "video.mp4", settings.video_fps)
+        video = VideoRecorder(sim.robot, out_dir / "video.mp4", settings.video_fps, 640, 480)
     with McapLog(_tmp(mcap_path)) as log:
         episodes = rollout(
             sim.policy,
@@ -162,6 +172,7 @@ def evaluate(
             schedule,
             scorers,
             episodes=settings.episodes,
+            seed=settings.seed,
             max_steps=getattr(schedule, "num_steps", None)
             or int(round(settings.duration_s / c.control_dt_s)),
             log=log,
@@ -170,17 +181,18 @@ def evaluate(
     os.replace(_tmp(mcap_path), mcap_path)
     video_path = video.finish() if video is not None else None
     report = {
-        "policy": str(policy_path),
-        "model": str(sim.model_path),
+        "policy": report_name(policy_path, out_dir),
+        "model": report_name(sim.robot.model_name, out_dir),
         "seed": settings.seed,
         "episodes": settings.episodes,
         "duration_s": settings.duration_s,
         "command_ranges": settings.command_ranges,
-        **({"motion": str(settings.motion)} if settings.motion else {}),
+        "perturbation": settings.perturbation.as_dict(),
+        **({"motion": report_name(settings.motion, out_dir)} if settings.motion else {}),
         **summarise(scorers, episodes),
         "per_episode": [e.metrics for e in episodes],
-        "rollout_mcap": str(mcap_path),
-        "video": str(video_path) if video_path else None,
+        "rollout_mcap": report_name(mcap_path, out_dir),
+        "video": report_name(video_path, out_dir) if video_path else None,
         "video_note": video.note if video is not None else "disabled",
     }
     write_report(report, out_dir)
@@ -194,6 +206,18 @@ def write_report(report: dict, out_dir: Path, name: str = "report.json") -> None
     os.replace(tmp, out_dir / name)
 
 
+def report_name(path: str | Path, out_dir: Path) -> str:
+    """How a report names a file: relative to the repository root when inside it, else relative to
+    the report's folder; a `pkg://` name as it is. (Absolute paths tie a committed report to the
+    machine that wrote it.)"""
+    if str(path).startswith(PACKAGE_SCHEME):
+        return str(path)
+    resolved = Path(path).resolve()
+    if resolved.is_relative_to(REPO_ROOT):
+        return resolved.relative_to(REPO_ROOT).as_posix()
+    return Path(os.path.relpath(resolved, Path(out_dir).resolve())).as_posix()
+
+
 def _tmp(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp")
 
@@ -204,6 +228,8 @@ __all__ = [
     "evaluate",
     "load_policy",
     "write_report",
+    "report_name",
+    "Perturbation",
     "estimate_errors",
     "ModelError",
     "ContractError",

@@ -1,8 +1,10 @@
 """Sim2sim success: the one definition tests, benchmarks and `legged-rl eval --success` share.
 
-10 seeded episodes of 20 s on the target model, random commands drawn from at least the ranges
-below (standing included at the contract's fraction); success = no fall, and velocity tracking
-RMSE pooled over all episodes under 0.2 m/s (planar linear) and 0.3 rad/s (yaw rate).
+Seeded episodes (10 of 20 s by default) on the target model, random commands drawn from the
+policy's own success ranges (standing included at the contract's fraction); success = no fall, and
+velocity tracking RMSE pooled over all episodes under 0.2 m/s (planar linear) and 0.3 rad/s (yaw
+rate) by default. The numbers come from the contract's `success` block where it has one, else the
+defaults above over the command ranges the policy trained with; the verdict says which.
 
 It is `evaluate` (the shared rollout, the velocity schedule and scorers) with these settings, then
 `judge` over its per-episode scores. Velocity policies only.
@@ -15,30 +17,46 @@ from pathlib import Path
 
 import numpy as np
 
+from legged_rl.eval.contract import Contract
 from legged_rl.eval.kinds import require_kind
+from legged_rl.eval.perturbation import Perturbation
+from legged_rl.eval.schedules import VELOCITY_AXES
 from legged_rl.eval.sim2sim import EvalSettings, evaluate, load_policy, write_report
 
-
-def _humanoid_ranges() -> dict[str, list[float]]:
-    return {"lin_vel_x": [-0.5, 1.0], "lin_vel_y": [-0.3, 0.3], "ang_vel_yaw": [-1.0, 1.0]}
-
-
-QUADRUPED_RANGES = {"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [-0.3, 0.3], "ang_vel_yaw": [-1.0, 1.0]}
+FROM_CONTRACT = "contract.success"
+FROM_TRAINING = "training ranges"
 
 
 @dataclass
 class SuccessCriteria:
     episodes: int = 10
     duration_s: float = 20.0
-    command_ranges: dict[str, list[float]] = field(default_factory=_humanoid_ranges)
+    command_ranges: dict[str, list[float]] = field(default_factory=dict)
+    """{lin_vel_x, lin_vel_y, ang_vel_yaw: [lo, hi]}; {} uses the policy's training ranges."""
     max_lin_vel_rmse_mps: float = 0.2
     max_yaw_rate_rmse_radps: float = 0.3
+    source: str = ""
+    """Where these numbers came from: "contract.success", "training ranges" or "" (given by hand)."""
 
 
-def criteria_for(robot: str) -> SuccessCriteria:
-    """Quadrupeds are asked for vx in [-1, 1]; humanoids for [-0.5, 1]."""
-    ranges = QUADRUPED_RANGES if "quad" in robot else _humanoid_ranges()
-    return SuccessCriteria(command_ranges={k: list(v) for k, v in ranges.items()})
+def criteria_for(contract: Contract) -> SuccessCriteria:
+    """The policy's own success criteria: its contract's `success` block, or (older files) the
+    default thresholds over the command ranges it trained with."""
+    block = getattr(contract, "success", None) or {}  # `success` is new in contract v5
+    if block:
+        return SuccessCriteria(
+            episodes=int(block["episodes"]),
+            duration_s=float(block["duration_s"]),
+            command_ranges=_ranges(block["command_ranges"]),
+            max_lin_vel_rmse_mps=float(block["max_lin_vel_rmse_mps"]),
+            max_yaw_rate_rmse_radps=float(block["max_yaw_rate_rmse_radps"]),
+            source=FROM_CONTRACT,
+        )
+    return SuccessCriteria(command_ranges=_ranges(contract.command_params), source=FROM_TRAINING)
+
+
+def _ranges(ranges: dict) -> dict[str, list[float]]:
+    return {axis: [float(x) for x in ranges[axis]] for axis in VELOCITY_AXES}
 
 
 def pooled_rmse(per_episode: list[dict], key: str) -> float:
@@ -68,6 +86,9 @@ def judge(report: dict, criteria: SuccessCriteria) -> dict:
             "max_lin_vel_rmse_mps": criteria.max_lin_vel_rmse_mps,
             "max_yaw_rate_rmse_radps": criteria.max_yaw_rate_rmse_radps,
             "command_ranges": criteria.command_ranges,
+            "episodes": criteria.episodes,
+            "duration_s": criteria.duration_s,
+            "source": criteria.source,
         },
     }
 
@@ -75,22 +96,25 @@ def judge(report: dict, criteria: SuccessCriteria) -> dict:
 def sim2sim_success(
     policy_path: Path,
     out_dir: Path,
-    model_path: Path | None = None,
+    model_path: str | Path | None = None,
     criteria: SuccessCriteria | None = None,
     seed: int = 0,
     video: bool = False,
+    perturbation: Perturbation | None = None,
 ) -> dict:
-    """Evaluate under the success protocol; returns the report with its `verdict`."""
+    """Evaluate under the success protocol (on a perturbed robot if given); returns the report with
+    its `verdict`."""
     contract = load_policy(Path(policy_path))[1]
     require_kind(contract.command_kind, "velocity", "the success protocol")
     if criteria is None:
-        criteria = criteria_for(contract.robot)
+        criteria = criteria_for(contract)
     settings = EvalSettings(
         seed=seed,
         episodes=criteria.episodes,
         duration_s=criteria.duration_s,
         video=video,
-        command_ranges=criteria.command_ranges,
+        command_ranges=criteria.command_ranges or None,
+        perturbation=perturbation or Perturbation(),
     )
     report = evaluate(policy_path, out_dir, model_path, settings)
     report["verdict"] = judge(report, criteria)

@@ -19,7 +19,7 @@ from legged_rl.eval.robot import Robot
 from legged_rl.eval.rollout import Episode, Pushes, rollout
 from legged_rl.eval.schedules import HeadingSchedule
 from legged_rl.eval.scorers import EstimateScorer, Scorer, VelocityScorer
-from legged_rl.eval.sim2sim import Sim2Sim, write_report
+from legged_rl.eval.sim2sim import Sim2Sim, report_name, write_report
 from legged_rl.terrain import TerrainConfig, TerrainGrid
 
 
@@ -85,7 +85,7 @@ class TrackProgressScorer(Scorer):
         }
 
 
-def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSettings) -> dict:
+def walk_track(policy: Path, model: str | Path | None, kind: str, settings: TrackSettings) -> dict:
     """One walk along a track of `kind` tiles; the furthest difficulty passed and why it stopped."""
     cfg = TerrainConfig(
         kind="grid", tile_size_m=settings.tile_size_m, platform_size_m=1.0, seed=settings.seed
@@ -109,6 +109,7 @@ def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSetti
         schedule,
         scorers,
         episodes=1,
+        seed=settings.seed,
         max_steps=int(round(2.0 * (end_x / settings.speed_mps) / dt)),
         pushes=pushes,
     )
@@ -117,15 +118,15 @@ def walk_track(policy: Path, model: Path | None, kind: str, settings: TrackSetti
 
 
 def evaluate_track(
-    policy: Path, out_dir: Path, model: Path | None = None, settings: TrackSettings | None = None
+    policy: Path, out_dir: Path, model: str | Path | None = None, settings: TrackSettings | None = None
 ) -> dict:
     """Walk every track type; write track_report.json next to the other reports."""
     settings = settings or TrackSettings()
     out_dir.mkdir(parents=True, exist_ok=True)
     walks = [walk_track(policy, model, kind, settings) for kind in settings.types]
     report = {
-        "policy": str(policy),
-        "model": str(model) if model else None,
+        "policy": report_name(policy, out_dir),
+        "model": report_name(model, out_dir) if model else None,
         "settings": settings.__dict__,
         "tracks": walks,
     }

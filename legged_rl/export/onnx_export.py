@@ -8,6 +8,7 @@ deployment) can rebuild observations and the PD law without our code or config.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import warnings
 from dataclasses import asdict
@@ -24,8 +25,9 @@ from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs_terms
+from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.eval.contract import CONTRACT_VERSION, Contract
+from legged_rl.eval.contract import CONTRACT_VERSION, VELOCITY_AXES, Contract, success_block
 from legged_rl.train import actor_config, latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
@@ -72,6 +74,10 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         if cfg.algo.name == "dreamwaq"
         else [],
         privileged=privileged_info(cfg, env) if task.privileged_policy else {},
+        held_joints_mode="welded" if robot.lock_held_joints else "servoed",
+        action_latency_steps=[int(k) for k in task.randomization.action_latency_steps],
+        reset=reset_block(cfg, env),
+        success=success_protocol(cfg, env),
     )
     contract.validate()  # never export a contract the evaluator would refuse
     return contract
@@ -81,6 +87,32 @@ def command_block(cfg: TrainConfig, env: LeggedEnv) -> dict:
     """The contract's `command` block: {kind, params}, as the task's command term writes it (a
     tracker's carries its whole reference clip)."""
     return env.commands.contract()
+
+
+def reset_block(cfg: TrainConfig, env: LeggedEnv) -> dict:
+    """Training's randomisation of the default-pose reset (`LeggedEnv.default_reset_state`); {} when
+    the command term resets the robot itself (a tracker starts on its reference)."""
+    if type(env.commands).reset_state is not CommandTerm.reset_state:
+        return {}
+    return {
+        "base_yaw_rad": [-math.pi, math.pi],
+        "joint_pos_noise_rad": cfg.task.reset_joint_noise_rad,
+        "base_vel_noise": cfg.task.reset_base_vel_noise,
+    }
+
+
+def success_protocol(cfg: TrainConfig, env: LeggedEnv) -> dict:
+    """The `success` block of a velocity policy: the task's success ranges, else its training ones."""
+    if env.commands.kind != "velocity":
+        return {}
+    ranges = cfg.task.success_command_ranges
+    if ranges is None:
+        ranges = {axis: p for axis, p in env.commands.contract()["params"].items() if axis in VELOCITY_AXES}
+    if set(ranges) != set(VELOCITY_AXES):
+        raise UserError(
+            f"task.success_command_ranges has {sorted(ranges)}; it must give exactly {list(VELOCITY_AXES)}"
+        )
+    return success_block(ranges)
 
 
 def privileged_info(cfg: TrainConfig, env: LeggedEnv) -> dict:

@@ -214,7 +214,9 @@ def _iter_json(path: str | os.PathLike[str], topics: list[str] | None = None) ->
 
 def _ends_with_magic(f: BinaryIO) -> bool:
     f.seek(0, os.SEEK_END)
-    if f.tell() < len(MCAP0_MAGIC):
+    # A finished file has a magic at each end; a writer killed right after its opening magic
+    # leaves one alone, which is an unfinished file, not a finished empty one.
+    if f.tell() <= len(MCAP0_MAGIC):
         f.seek(0)
         return False
     f.seek(-len(MCAP0_MAGIC), os.SEEK_END)
@@ -292,9 +294,28 @@ def next_segment(run_dir: str | os.PathLike[str]) -> Path:
 
 
 def read_run_scalars(paths: list[Path]) -> dict[str, list[tuple[int, float]]]:
-    """Scalars of several segments merged into one curve per tag, sorted by step."""
+    """Scalars of several segments merged into one curve per tag, sorted by step.
+
+    A resumed segment starts at its checkpoint's iteration; what a killed segment logged past that
+    checkpoint was trained again, so the later segment's values replace it (each iteration once).
+    """
     merged: dict[str, list[tuple[int, float]]] = defaultdict(list)
     for path in paths:
-        for tag, points in read_scalars(path).items():
+        curves = read_scalars(path)
+        start = _first_iteration(curves)
+        for tag in list(merged):
+            if not _against_time(tag):
+                merged[tag] = [point for point in merged[tag] if point[0] < start]
+        for tag, points in curves.items():
             merged[tag].extend(points)
     return {tag: sorted(points, key=lambda p: p[0]) for tag, points in merged.items()}
+
+
+def _against_time(tag: str) -> bool:
+    # rsl-rl logs ".../time" tags against seconds elapsed in the segment, not against the iteration.
+    return tag.endswith("/time")
+
+
+def _first_iteration(curves: dict[str, list[tuple[int, float]]]) -> float:
+    steps = [points[0][0] for tag, points in curves.items() if points and not _against_time(tag)]
+    return min(steps, default=math.inf)

@@ -45,6 +45,10 @@ class McapLogWriter(LogWriter):
         self.log.record("/config", config)
         self.log.flush()  # the config is the one thing worth having even if the run dies early
 
+    def flush(self) -> None:
+        """Put every logged value on disk (a killed run keeps what was flushed)."""
+        self.log.flush()
+
     def save_model(self, model_path: str, it: int) -> None:
         # Checkpoints live on disk already; recording where makes them findable from the log.
         self.log.record("/checkpoints", {"path": str(model_path), "iteration": int(it)})

@@ -4,9 +4,13 @@ All substeps of a control step run in one `jax.lax.scan`; one compile per run (t
 `compile_time_s`). Envs can be sharded over several JAX devices along the batch axis. On a CPU
 this is the slow path (see docs/benchmarks.md); it is what carries a task to accelerators.
 
-Known problem (jaxlib 0.10.2 on this 2-core CPU): from about 256 envs on, executing these programs
-can deadlock inside XLA's CPU runtime (every thread parked in a futex, no CPU use). 128 envs and
-fewer ran reliably here; turning off async dispatch or Eigen threading did not cure it.
+On a CPU the envs are stepped in sequential chunks of at most CPU_CHUNK_ENVS (a `lax.map` over
+vmaps), which works around a deadlock of jaxlib 0.10.2: its batched LAPACK Cholesky (MJX factors
+the mass matrix, the Newton solver's Hessian and the implicit integrator's matrix with it) splits a
+large batch over XLA's intra-op thread pool and blocks a pool thread until its chunks are done; when
+two such calls run at once on a 2-thread pool (2 cores), both threads wait for chunks that no thread
+is left to run, and the process sits at 0 % CPU forever. Batches of 128 never split here.
+`scripts/mjx_cpu_hang_repro.py` reproduces it; docs/benchmarks.md has the measurements.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ import mujoco
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from mujoco import mjx
+
+CPU_CHUNK_ENVS = 128
 
 
 def enable_x64() -> None:
@@ -53,6 +59,8 @@ class MjxBackend:
         self._expanded: dict[str, np.ndarray] = {}
         self._compiled: dict[tuple, object] = {}
         self.compile_time_s = 0.0
+        on_cpu = devices[0].platform == "cpu" and len(devices) == 1  # sharded batches stay whole
+        self.num_chunks = num_chunks(num_envs, CPU_CHUNK_ENVS) if on_cpu else 1
 
     # ----- arrays the env reads -----
     @property
@@ -76,12 +84,12 @@ class MjxBackend:
         self._ctrl = self._shard(jnp.asarray(ctrl, dtype=self.data.ctrl.dtype))
 
     def step(self, nstep: int) -> None:
-        model = self._batched_model()
+        args = (self.mx, self._per_env_fields(), self.data, self._ctrl)
         key = ("step", nstep, tuple(sorted(self._expanded)))
         if key not in self._compiled:
-            fn = jax.jit(jax.vmap(partial(_substeps, nstep=nstep), in_axes=(self._model_axes(), 0, 0)))
-            self._compiled[key] = self._compile(fn, model, self.data, self._ctrl)
-        self.data = self._compiled[key](model, self.data, self._ctrl)
+            fn = jax.jit(env_chunks(partial(_substeps, nstep=nstep), self.num_chunks))
+            self._compiled[key] = self._compile(fn, *args)
+        self.data = self._compiled[key](*args)
 
     def reset(self, ids: np.ndarray, keyframe: int = -1) -> None:
         if keyframe >= 0:
@@ -99,12 +107,10 @@ class MjxBackend:
         full_qvel = np.asarray(self.data.qvel).copy()
         full_qpos[ids], full_qvel[ids] = qpos, qvel
         key = ("reset", tuple(sorted(self._expanded)))
-        model = self._batched_model()
-        args = (model, self.data, self._shard(jnp.asarray(mask)), self._shard(jnp.asarray(full_qpos)))
-        args = (*args, self._shard(jnp.asarray(full_qvel)))
+        args = (self.mx, self._per_env_fields(), self.data, self._shard(jnp.asarray(mask)))
+        args = (*args, self._shard(jnp.asarray(full_qpos)), self._shard(jnp.asarray(full_qvel)))
         if key not in self._compiled:
-            in_axes = (self._model_axes(), 0, 0, 0, 0)
-            fn = jax.jit(jax.vmap(partial(_reset_rows, self._template), in_axes=in_axes))
+            fn = jax.jit(env_chunks(partial(_reset_rows, self._template), self.num_chunks))
             self._compiled[key] = self._compile(fn, *args)
         self.data = self._compiled[key](*args)
         self._ctrl = self.data.ctrl
@@ -133,14 +139,9 @@ class MjxBackend:
     def _shard(self, x: jax.Array) -> jax.Array:
         return jax.device_put(x, self.sharding) if len(self.devices) > 1 else x
 
-    def _batched_model(self) -> mjx.Model:
-        if not self._expanded:
-            return self.mx
-        return self.mx.replace(**{f: self._shard(jnp.asarray(v)) for f, v in self._expanded.items()})
-
-    def _model_axes(self):
-        axes = jax.tree_util.tree_map(lambda _: None, self.mx)
-        return axes.replace(**{f: 0 for f in self._expanded}) if self._expanded else None
+    def _per_env_fields(self) -> dict[str, jax.Array]:
+        """The expanded model fields, (num_envs, ...) each: they replace the shared model's per env."""
+        return {f: self._shard(jnp.asarray(v)) for f, v in self._expanded.items()}
 
     def _compile(self, fn, *args):
         start = time.perf_counter()
@@ -149,14 +150,47 @@ class MjxBackend:
         return compiled
 
 
-def _substeps(m: mjx.Model, d: mjx.Data, ctrl: jax.Array, nstep: int) -> mjx.Data:
+def num_chunks(num_envs: int, max_chunk: int) -> int:
+    """The fewest equal chunks of at most max_chunk envs (an env count with no such split ends up
+    in chunks of one: correct, only slower)."""
+    chunks = -(-num_envs // max_chunk)
+    while num_envs % chunks:
+        chunks += 1
+    return chunks
+
+
+def env_chunks(fn, chunks: int):
+    """vmap of fn(model, *per_env) over the env axis of per_env, run as `chunks` sequential vmaps.
+
+    lax.map's own batch_size cannot be used: it reshapes with -1, which fails on mjx.Data's
+    zero-size fields."""
+    batched = jax.vmap(fn, in_axes=(None, 0))
+    if chunks == 1:
+        return lambda m, *per_env: batched(m, per_env)
+
+    def split(x: jax.Array) -> jax.Array:
+        return x.reshape((chunks, x.shape[0] // chunks, *x.shape[1:]))
+
+    def merge(x: jax.Array) -> jax.Array:
+        return x.reshape((x.shape[0] * x.shape[1], *x.shape[2:]))
+
+    def run(m, *per_env):
+        out = jax.lax.map(partial(batched, m), jax.tree_util.tree_map(split, per_env))
+        return jax.tree_util.tree_map(merge, out)
+
+    return run
+
+
+def _substeps(m: mjx.Model, per_env: tuple, nstep: int) -> mjx.Data:
+    fields, d, ctrl = per_env
+    m = m.replace(**fields)
     d = d.replace(ctrl=ctrl)
     d, _ = jax.lax.scan(lambda d, _: (mjx.step(m, d), None), d, None, length=nstep)
     return d
 
 
-def _reset_rows(
-    template: mjx.Data, m: mjx.Model, d: mjx.Data, mask: jax.Array, qpos: jax.Array, qvel: jax.Array
-) -> mjx.Data:
+def _reset_rows(template: mjx.Data, m: mjx.Model, per_env: tuple) -> mjx.Data:
+    fields, d, mask, qpos, qvel = per_env
+    m = m.replace(**fields)
     fresh = mjx.forward(m, template.replace(qpos=qpos, qvel=qvel))
     return jax.tree_util.tree_map(lambda new, old: jnp.where(mask, new, old), fresh, d)
