@@ -33,7 +33,8 @@ from legged_rl.eval.success import sim2sim_success
 from legged_rl.eval.track import TrackSettings, walk_track
 from legged_rl.logging.mcap_log import read_topic
 
-SHIPPED = REPO_ROOT / "assets/policies/velocity_flat_quadruped/policy.onnx"
+# The quadruped policy shipped before contract v5, exactly as the v2 exporter wrote it.
+SHIPPED = REPO_ROOT / "tests/data/velocity_flat_quadruped_v2.onnx"
 VELOCITY = {
     "kind": "velocity",
     "params": {

@@ -42,7 +42,7 @@ class SuccessCriteria:
 def criteria_for(contract: Contract) -> SuccessCriteria:
     """The policy's own success criteria: its contract's `success` block, or (older files) the
     default thresholds over the command ranges it trained with."""
-    block = getattr(contract, "success", None) or {}  # `success` is new in contract v5
+    block = contract.success  # {} for files older than contract v5
     if block:
         return SuccessCriteria(
             episodes=int(block["episodes"]),
