@@ -40,6 +40,7 @@ critic_obs:
   - {name: friction_scale, scale: 1.0}
   - {name: added_mass, scale: 1.0}
 rewards:
+  # mjlab's G1 weight; 1.0 left a policy that walked too slowly for fast commands (docs/benchmarks.md).
   track_lin_vel_xy: 2.0
   track_ang_vel_z: 1.0
   lin_vel_z: -2.0
