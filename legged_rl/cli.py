@@ -1,4 +1,4 @@
-"""`legged-rl` command line: train, export, eval, list, plot, bench.
+"""`legged-rl` command line: train, export, eval, prompt, list, plot, bench.
 
 Bad input (unknown task, malformed override, missing checkpoint, a policy that does not fit a
 model, an MJCF that does not load) prints one line and exits 2; no traceback.
@@ -79,11 +79,14 @@ def _run_eval(args: argparse.Namespace) -> None:
         duration_s=args.duration,
         video=not args.no_video,
         motion=args.motion,
+        prompt=args.prompt,
         perturbation=perturbation,
     )
     report = evaluate(policy, out, Path(args.model) if args.model else None, settings)
     line = f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
-    if "mpjpe_anchor_mm" in report:  # a tracker
+    if "prompt" in report:  # an FB policy
+        line += _prompt_line(report)
+    elif "mpjpe_anchor_mm" in report:  # a tracker
         line += (
             f"success {report['successes']}/{report['episodes']}, "
             f"MPJPE {report['mpjpe_anchor_mm']:.1f} mm (anchor frame), "
@@ -99,6 +102,21 @@ def _run_eval(args: argparse.Namespace) -> None:
     print(f"report: {out / 'report.json'}")
     print(f"rollout: {report['rollout_mcap']}")
     print(f"video: {report['video'] or report['video_note']}")
+
+
+def _prompt_line(report: dict) -> str:
+    name = report["prompt"]
+    if report["prompt_kind"] == "reward":
+        return (
+            f"prompt {name}: reward {report['prompt_reward_mean']:.3f} per step,"
+            f" return {report['prompt_return']:.2f}"
+        )
+    reached = report["time_to_goal_s"]
+    when = f"reached in {reached:.2f} s on average" if reached is not None else "never reached"
+    return (
+        f"goal {name}: z-distance {report['goal_distance_final']:.3f} at the end, min"
+        f" {report['goal_distance_min']:.3f}; {when} ({report['goal_reached']}/{report['episodes']} episodes)"
+    )
 
 
 PERTURBATION_OPTIONS = {
@@ -177,6 +195,19 @@ def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
         where = f"{walk['outcome']} at x = {walk['distance_m']:.1f} m"
         print(f"{walk['terrain']:12s} passed difficulty {shown}; {where}")
     print(f"report: {out / 'track_report.json'}")
+
+
+def _cmd_prompt(args: argparse.Namespace) -> None:
+    from legged_rl.algos.fb.prompting import make_prompt
+
+    make_prompt(
+        Path(args.run),
+        args.prompt,
+        samples=args.samples,
+        episodes=args.episodes,
+        seed=args.seed,
+        evaluate=not args.no_eval,
+    )
 
 
 def _cmd_list(args: argparse.Namespace) -> None:
@@ -278,7 +309,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--latency-steps", type=int, help="control steps the action reaches the actuators late")
     p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
     p.add_argument("--motion", help="a tracker: track this clip instead of the one in the policy")
+    p.add_argument("--prompt", help="an FB policy: run it with this prompt of its contract (z fixed)")
     p.set_defaults(func=_cmd_eval)
+
+    p = sub.add_parser(
+        "prompt", help="prompt a trained FB run zero-shot; writes RUN/prompts/<name>.json and scores it"
+    )
+    p.add_argument("run", help="FB run folder (algo=fb)")
+    p.add_argument("prompt", help="reward=NAME (one of the task's prompts) or goal=INDEX (a buffer state)")
+    p.add_argument(
+        "--samples",
+        type=int,
+        help="buffer states a reward prompt is computed over (default 100000, or the whole saved buffer)",
+    )
+    p.add_argument("--episodes", type=int, default=16, help="parallel evaluation episodes (full length)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and the random z's")
+    p.add_argument("--no-eval", action="store_true", help="only write the prompt's z")
+    p.set_defaults(func=_cmd_prompt)
 
     p = sub.add_parser("list", help="list every task")
     p.set_defaults(func=_cmd_list)

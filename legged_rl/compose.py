@@ -7,14 +7,12 @@ from collections.abc import Sequence
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from legged_rl import registry
-from legged_rl.config import CONFIG_DIR, TrainConfig, register_configs
-
-
-class UserError(ValueError):
-    """Bad input from the user (config, paths, files): printed as one line, exit code 2."""
+from legged_rl.config import CONFIG_DIR, TrainConfig, register_configs, task_schema
+from legged_rl.errors import UserError
 
 
 def check_override_syntax(overrides: Sequence[str]) -> None:
@@ -48,11 +46,30 @@ def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:
     try:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             cfg = compose(config_name="train", overrides=list(overrides))
-        return OmegaConf.to_object(cfg)  # type: ignore[return-value]
+        return typed_config(cfg)
     except Exception as err:  # Hydra and OmegaConf raise many types; all mean "bad config input"
         raise UserError(f"bad configuration: {one_line(err)}") from err
     finally:
         GlobalHydra.instance().clear()
+
+
+def typed_config(*configs: DictConfig) -> TrainConfig:
+    """`configs` (a composed or saved config, then overrides) merged onto `TrainConfig`, with the task
+    typed by its family's schema and the algo by its algorithm's; a wrong type or an unknown key
+    raises."""
+    from legged_rl.algorithms import algo_schema  # not at the top: the registry imports UserError from here
+
+    given = OmegaConf.merge(*configs)
+    # Runs from before per-family schemas were all velocity tasks.
+    family = OmegaConf.select(given, "task.family", default="velocity")
+    schema = OmegaConf.structured(TrainConfig)
+    schema.task = OmegaConf.structured(task_schema(family))
+    schema.algo = OmegaConf.structured(algo_schema(OmegaConf.select(given, "algo.name", default="")))
+    try:
+        return OmegaConf.to_object(OmegaConf.merge(schema, *configs))  # type: ignore[return-value]
+    except OmegaConfBaseException as err:  # its message leaves out which key; Hydra's said it
+        key, message = getattr(err, "full_key", None), str(err).splitlines()[0]
+        raise ValueError(f"{key}: {message}" if key else message) from None
 
 
 _NOISE = ("See https://", "To append", "Config search path", "provider=", "full_key:", "object_type=")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -209,9 +210,10 @@ class EstimatorConfig:
 
 @dataclass
 class AlgoConfig:
-    """rsl-rl-lib PPO runner settings."""
+    """Settings of the rsl-rl-lib algorithms: ppo, dreamwaq and distillation."""
 
     name: str = "ppo"
+    """The algorithm (`legged_rl.algorithms`); another algorithm brings its own schema."""
     num_steps_per_env: int = 24
     save_interval: int = 50
     """Iterations between checkpoints."""
@@ -266,11 +268,17 @@ class TrainConfig:
     device: str = "cpu"
     progress: bool = True
     """Show a progress bar instead of rsl-rl's per-iteration console block."""
+    init_from: str = ""
+    """A PPO run folder (its latest checkpoint) or checkpoint file whose actor and critic weights
+    start this fresh run: fine-tuning, e.g. the flat G1 onto stairs. Its iterations, optimiser and
+    env state are not taken; the observation groups must have the same widths."""
     teacher_run: str = ""
     """algo=distillation: the teacher's run folder (its latest checkpoint and its observation terms)."""
     task: TaskConfig = MISSING
     robot: RobotConfig = MISSING
-    algo: AlgoConfig = MISSING
+    algo: Any = MISSING
+    """Typed by the schema its `name` registers (`legged_rl.algorithms.algo_schema`): `AlgoConfig`
+    for ppo, dreamwaq and distillation. Hydra composes it untyped; `compose.typed_config` types it."""
     backend: BackendConfig = MISSING
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
 
@@ -324,7 +332,39 @@ class TrackingTaskConfig(TaskConfig):
     """... or any end effector's height is off the reference's by more than this."""
 
 
-TASK_SCHEMAS: dict[str, type[TaskConfig]] = {"velocity": VelocityTaskConfig, "tracking": TrackingTaskConfig}
+@dataclass
+class PromptConfig:
+    """One reward prompt of an FB task: a reward function of `legged_rl.terms.prompts`, its parameters."""
+
+    reward: str = MISSING
+    """The function: stand_still, walk, turn, crouch or raise_hand."""
+    params: dict[str, float] = field(default_factory=dict)
+    """Its parameters, e.g. {vx: 0.5}; those left out take the function's defaults."""
+
+
+@dataclass
+class FBTaskConfig(TaskConfig):
+    """Reward-free tasks for forward-backward (FB) agents, and the reward prompts they are asked."""
+
+    family: str = "fb"
+    episode_length_s: float = 10.0
+    backward_obs: list[ObsTerm] = field(default_factory=list)
+    """What B reads and prompt rewards are computed from (the `backward` group): noise-free, raw."""
+    prompts: dict[str, PromptConfig] = field(default_factory=dict)
+    """Reward prompts by name, e.g. walk: {reward: walk, params: {vx: 0.5}} (names without dots, so
+    `task.prompts.walk.params.vx=0.7` overrides)."""
+    reward_prompt: str = ""
+    """When set, the env's reward is this prompt's reward times the control dt (a PPO baseline of
+    one prompt); empty: the weighted `rewards` as usual (none for FB)."""
+    hand_sites: list[str] = field(default_factory=list)
+    """Sites whose height above the terrain the `hand_height` term reads (raise_hand prompts)."""
+
+
+TASK_SCHEMAS: dict[str, type[TaskConfig]] = {
+    "velocity": VelocityTaskConfig,
+    "tracking": TrackingTaskConfig,
+    "fb": FBTaskConfig,
+}
 """Each task family's typed schema, by `TaskConfig.family`."""
 
 

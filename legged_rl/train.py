@@ -1,4 +1,5 @@
-"""Training: rsl-rl-lib's OnPolicyRunner and PPO, with atomic checkpoints, MCAP logs and resume."""
+"""Training: any registered algorithm (legged_rl.algorithms), with atomic checkpoints, MCAP logs and
+resume; and the rsl-rl-lib algorithms' runners (OnPolicyRunner and its DistillationRunner)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import io
 import os
 import random
 import re
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 
@@ -18,10 +20,10 @@ from omegaconf import OmegaConf
 from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from legged_rl import distributed, registry
+from legged_rl import algorithms, distributed, registry
 from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, partial_path, remove_partial_writes
-from legged_rl.compose import UserError, one_line
-from legged_rl.config import REPO_ROOT, TrainConfig, task_schema
+from legged_rl.compose import UserError, one_line, typed_config
+from legged_rl.config import REPO_ROOT, TrainConfig
 from legged_rl.distributed import DistInfo
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.logging.progress import ProgressBar
@@ -31,67 +33,57 @@ _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 RUN_FILES = ("model_*.pt", CONFIG_FILE)  # what a run writes atomically into its folder
 
 
-ALGORITHMS = ("ppo", "dreamwaq", "distillation")
-
-
 def policy_group(cfg: TrainConfig) -> str:
     """The observation group a policy reads: one frame, or the stacked history."""
     return "policy_history" if cfg.task.history_length > 1 else "policy"
 
 
+# ----- the rsl-rl-lib algorithms: their train_cfg dicts (registered in legged_rl.algorithms) -----
 def actor_config(cfg: TrainConfig) -> dict:
-    """rsl-rl model config of the deployed policy (PPO's actor, DreamWaq's actor, the student)."""
+    """rsl-rl model config of the deployed policy of cfg's algorithm (what its export builds)."""
+    return algorithms.get_algorithm(cfg.algo.name).policy_export().model(cfg)
+
+
+def mlp_actor_config(cfg: TrainConfig) -> dict:
+    """An MLP Gaussian policy (PPO's actor, a distilled student)."""
     a = cfg.algo
-    actor = {
+    return {
         "class_name": "MLPModel",
         "hidden_dims": list(a.actor_hidden_dims),
         "activation": a.activation,
         "obs_normalization": a.obs_normalization,
         "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": a.init_noise_std},
     }
-    if a.name == "dreamwaq":
-        e = a.estimator
-        actor.update(
-            class_name="legged_rl.models.dreamwaq:DreamWaqActor",
-            history_length=cfg.task.history_length,
-            latent_dim=e.latent_dim,
-            encoder_hidden_dims=list(e.encoder_hidden_dims),
-            decoder_hidden_dims=list(e.decoder_hidden_dims),
-        )
-    return actor
 
 
-def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
-    """The train_cfg dict rsl-rl-lib's runners expect, from our typed algo config. A distillation
-    run also needs its `teacher` run's config (the teacher network's shape)."""
+def dreamwaq_actor_config(cfg: TrainConfig) -> dict:
+    """The MLP policy behind DreamWaq's context estimator over the observation history."""
+    e = cfg.algo.estimator
+    return {
+        **mlp_actor_config(cfg),
+        "class_name": "legged_rl.models.dreamwaq:DreamWaqActor",
+        "history_length": cfg.task.history_length,
+        "latent_dim": e.latent_dim,
+        "encoder_hidden_dims": list(e.encoder_hidden_dims),
+        "decoder_hidden_dims": list(e.decoder_hidden_dims),
+    }
+
+
+def _runner_config(cfg: TrainConfig) -> dict:
+    """What every rsl-rl runner's train_cfg holds."""
     a = cfg.algo
-    if a.name not in ALGORITHMS:
-        raise UserError(f"unknown algo '{a.name}' (known: {', '.join(ALGORITHMS)})")
-    common = {
+    return {
         "run_name": cfg.task.name,
         "num_steps_per_env": a.num_steps_per_env,
         "save_interval": a.save_interval,
         "logger": {"class_name": "legged_rl.logging.rsl_writer:McapLogWriter"},
     }
-    if a.name == "distillation":
-        if teacher is None:
-            raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
-        teacher_actor = actor_config(teacher)  # the teacher labels with its mean action
-        return {
-            **common,
-            "obs_groups": {"student": [policy_group(cfg)], "teacher": ["teacher"]},
-            "algorithm": {
-                "class_name": "Distillation",
-                "learning_rate": a.learning_rate,
-                "num_learning_epochs": a.num_learning_epochs,
-                "gradient_length": a.gradient_length,
-                "max_grad_norm": a.max_grad_norm,
-                "loss_type": a.loss_type,
-            },
-            "student": actor_config(cfg),
-            "teacher": teacher_actor,
-        }
-    algorithm = {
+
+
+def ppo_config(cfg: TrainConfig, algorithm: dict | None = None, actor: dict | None = None) -> dict:
+    """PPO's train_cfg; `algorithm` and `actor` are added to (override) PPO's own sections."""
+    a = cfg.algo
+    ppo = {
         "class_name": "PPO",
         "learning_rate": a.learning_rate,
         "num_learning_epochs": a.num_learning_epochs,
@@ -105,22 +97,11 @@ def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
         "schedule": a.schedule,
         "desired_kl": a.desired_kl,
     }
-    if a.name == "dreamwaq":
-        if cfg.task.history_length < 2 or not cfg.task.estimator_obs:
-            raise UserError("algo=dreamwaq needs task.history_length > 1 and task.estimator_obs")
-        e = a.estimator
-        algorithm.update(
-            class_name="legged_rl.algos.dreamwaq:DreamWaqPPO",
-            velocity_loss_weight=e.velocity_loss_weight,
-            reconstruction_loss_weight=e.reconstruction_loss_weight,
-            kl_weight=e.kl_weight,
-            estimator_learning_rate=e.learning_rate,
-        )
     return {
-        **common,
+        **_runner_config(cfg),
         "obs_groups": {"actor": [policy_group(cfg)], "critic": ["critic"]},
-        "algorithm": algorithm,
-        "actor": actor_config(cfg),
+        "algorithm": {**ppo, **(algorithm or {})},
+        "actor": actor or mlp_actor_config(cfg),
         "critic": {
             "class_name": "MLPModel",
             "hidden_dims": list(a.critic_hidden_dims),
@@ -128,6 +109,68 @@ def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
             "obs_normalization": a.obs_normalization,
         },
     }
+
+
+def dreamwaq_config(cfg: TrainConfig) -> dict:
+    """PPO with DreamWaq's β-VAE context estimator learning alongside (legged_rl.algos.dreamwaq)."""
+    if cfg.task.history_length < 2 or not cfg.task.estimator_obs:
+        raise UserError("algo=dreamwaq needs task.history_length > 1 and task.estimator_obs")
+    e = cfg.algo.estimator
+    estimator = {
+        "class_name": "legged_rl.algos.dreamwaq:DreamWaqPPO",
+        "velocity_loss_weight": e.velocity_loss_weight,
+        "reconstruction_loss_weight": e.reconstruction_loss_weight,
+        "kl_weight": e.kl_weight,
+        "estimator_learning_rate": e.learning_rate,
+    }
+    return ppo_config(cfg, algorithm=estimator, actor=dreamwaq_actor_config(cfg))
+
+
+def teacher_config(cfg: TrainConfig) -> TrainConfig:
+    """A distillation run's teacher: the config of its `teacher_run`, a one-frame PPO run."""
+    if not cfg.teacher_run:
+        raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
+    teacher = load_run_config(Path(cfg.teacher_run))
+    if teacher.algo.name != "ppo" or teacher.task.history_length != 1:
+        raise UserError(f"teacher run {cfg.teacher_run} is not a one-frame PPO run (a teacher task)")
+    return teacher
+
+
+def prepare_distillation(cfg: TrainConfig) -> TrainConfig:
+    """The student's envs compute the teacher's own observation terms for it to label with."""
+    teacher = teacher_config(cfg)
+    return dataclasses.replace(cfg, task=dataclasses.replace(cfg.task, teacher_obs=teacher.task.policy_obs))
+
+
+def distillation_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
+    """A student's train_cfg; `teacher` (default: read from cfg.teacher_run) gives the teacher
+    network's shape."""
+    a = cfg.algo
+    if teacher is None:
+        teacher = teacher_config(cfg)
+    return {
+        **_runner_config(cfg),
+        "obs_groups": {"student": [policy_group(cfg)], "teacher": ["teacher"]},
+        "algorithm": {
+            "class_name": "Distillation",
+            "learning_rate": a.learning_rate,
+            "num_learning_epochs": a.num_learning_epochs,
+            "gradient_length": a.gradient_length,
+            "max_grad_norm": a.max_grad_norm,
+            "loss_type": a.loss_type,
+        },
+        "student": mlp_actor_config(cfg),
+        "teacher": actor_config(teacher),  # the teacher labels with its mean action
+    }
+
+
+def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
+    """The train_cfg dict rsl-rl-lib's runners expect for cfg's (rsl-rl) algorithm; a student's
+    `teacher` run config may be given (else it is read from cfg.teacher_run)."""
+    trainer = algorithms.resolve(algorithms.get_algorithm(cfg.algo.name).build_runner)
+    if not isinstance(trainer, RslRlTrainer):
+        raise UserError(f"algo={cfg.algo.name} is not an rsl-rl-lib algorithm")
+    return trainer.train_config(cfg) if teacher is None else trainer.train_config(cfg, teacher)
 
 
 class _ProgressLogger(Logger):
@@ -193,12 +236,7 @@ class Runner(OnPolicyRunner):
         # rsl-rl stores the index of the last iteration run; resume needs the count done.
         saved["iterations_done"] = self.current_learning_iteration + 1
         saved["infos"] = infos
-        curriculum = self.env.terrain.curriculum
-        if curriculum is not None:  # a resumed rough-terrain run goes on from the rows it reached
-            saved["terrain_levels"] = torch.from_numpy(curriculum.levels.copy())
-        command_state = self.env.commands.state_dict()
-        if command_state:  # e.g. a tracker's failure statistics per start phase
-            saved["command_state"] = command_state
+        saved["env_state"] = self.env.state_dict()  # a resumed run goes on from the curriculum it reached
         # Logs first: a run killed after this checkpoint still has the curves of every iteration in it.
         flush = getattr(self.logger.writer, "flush", None)
         if callable(flush):
@@ -208,6 +246,7 @@ class Runner(OnPolicyRunner):
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
         loaded = load_checkpoint(path)
+        algorithms.get_algorithm(self.env.cfg.algo.name).check_checkpoint(loaded, path)
         try:
             self.alg.load(loaded, load_cfg, strict)
         except Exception as err:
@@ -215,26 +254,46 @@ class Runner(OnPolicyRunner):
                 f"checkpoint {path} is corrupt or does not fit this config: {one_line(err)}"
             ) from err
         self.current_learning_iteration = int(loaded.get("iterations_done", loaded["iter"] + 1))
-        self._restore_terrain_levels(loaded.get("terrain_levels"))
-        if "command_state" in loaded:
-            self.env.commands.load_state_dict(loaded["command_state"])
+        self.env.load_state_dict(saved_env_state(loaded))
         return loaded.get("infos")
 
-    def _restore_terrain_levels(self, saved: torch.Tensor | None) -> None:
-        """Each env's curriculum row from the checkpoint. They apply from each env's next reset.
-        With another env count, the saved rows are drawn from at random, so the spread is kept."""
-        curriculum = self.env.terrain.curriculum
-        if saved is None or curriculum is None:
-            return
-        levels = np.clip(saved.numpy(), 0, curriculum.num_levels - 1)
-        if len(levels) != curriculum.num_envs:
-            levels = curriculum.rng.choice(levels, size=curriculum.num_envs)
-        curriculum.levels[:] = levels
+    def start(self, cfg: TrainConfig) -> None:
+        """A fresh run's starting point (a resumed one loads its checkpoint instead): rsl-rl's init,
+        or the actor and critic of `init_from`."""
+        if cfg.init_from:
+            self.init_weights(Path(cfg.init_from))
+
+    def init_weights(self, source: Path) -> None:
+        """Actor and critic weights (observation normalisers included) from another run's checkpoint."""
+        path = latest_checkpoint(source) if source.is_dir() else source
+        if not path.is_file():
+            raise UserError(f"init_from={source}: no such run folder or checkpoint")
+        loaded = load_checkpoint(path)
+        try:
+            if "actor_state_dict" not in loaded or "critic_state_dict" not in loaded:
+                raise ValueError("not a PPO checkpoint (no actor_state_dict and critic_state_dict)")
+            self.alg.load(loaded, {"actor": True, "critic": True}, strict=True)
+        except Exception as err:
+            raise UserError(f"init_from checkpoint {path} does not fit this run: {one_line(err)}") from err
+
+
+def saved_env_state(checkpoint: dict) -> dict:
+    """The env state (`LeggedEnv.state_dict`) a checkpoint holds. Checkpoints from before
+    `env_state` kept its parts at top level."""
+    if "env_state" in checkpoint:
+        return checkpoint["env_state"]
+    legacy = {"terrain_levels": "terrain_levels", "command_state": "commands"}
+    return {new: checkpoint[old] for old, new in legacy.items() if old in checkpoint}
 
 
 class StudentRunner(Runner, DistillationRunner):
     """rsl-rl's DistillationRunner (DAgger: the student acts, the frozen teacher labels every state
     it visits) with our checkpoints and logs."""
+
+    def start(self, cfg: TrainConfig) -> None:
+        if cfg.init_from:
+            raise UserError("algo=distillation starts from teacher_run, not init_from")
+        self.load_teacher(latest_checkpoint(Path(cfg.teacher_run)))
 
     def load_teacher(self, path: Path) -> None:
         """The teacher's weights from its PPO run's checkpoint (its actor)."""
@@ -245,6 +304,28 @@ class StudentRunner(Runner, DistillationRunner):
             self.alg.load(loaded, {"teacher": True}, strict=True)
         except Exception as err:
             raise UserError(f"teacher checkpoint {path} does not fit this student: {one_line(err)}") from err
+
+
+@dataclasses.dataclass(frozen=True)
+class RslRlTrainer:
+    """An rsl-rl-lib algorithm's `build_runner`: its train_cfg and the runner class that runs it."""
+
+    train_config: Callable[..., dict]
+    runner_class: type[Runner] = Runner
+
+    def __call__(self, cfg: TrainConfig, env: LeggedEnv, run_dir: Path, progress: bool) -> Runner:
+        # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
+        with contextlib.redirect_stdout(io.StringIO()):
+            runner = self.runner_class(env, self.train_config(cfg), log_dir=str(run_dir), progress=progress)
+        runner.add_git_repo_to_log(str(REPO_ROOT))
+        if not cfg.resume:
+            runner.start(cfg)
+        return runner
+
+
+PPO_TRAINER = RslRlTrainer(ppo_config)
+DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
+STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -266,13 +347,7 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None) -> TrainC
     if not path.is_file():
         raise UserError(f"{run_dir} is not a legged_rl run (no {CONFIG_FILE})")
     try:
-        saved = OmegaConf.load(path)
-        # Runs from before per-family schemas were all velocity tasks.
-        family = OmegaConf.select(saved, "task.family", default="velocity")
-        schema = OmegaConf.structured(TrainConfig)
-        schema.task = OmegaConf.structured(task_schema(family))
-        cfg = OmegaConf.merge(schema, saved, OmegaConf.from_dotlist(overrides or []))
-        return OmegaConf.to_object(cfg)  # type: ignore[return-value]
+        return typed_config(OmegaConf.load(path), OmegaConf.from_dotlist(overrides or []))
     except Exception as err:
         raise UserError(f"cannot read {path}: {str(err).splitlines()[0]}") from err
 
@@ -312,6 +387,8 @@ def train(cfg: TrainConfig) -> Path:
 
 
 def _train(cfg: TrainConfig, info: DistInfo) -> Path:
+    if cfg.init_from and cfg.resume:
+        raise UserError("init_from starts a fresh run; a resumed run continues from its own weights")
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     if cfg.resume:
         if not cfg.run_dir:
@@ -328,29 +405,16 @@ def _train(cfg: TrainConfig, info: DistInfo) -> Path:
 
     if info.enabled:
         torch.set_num_threads(distributed.threads_per_rank(info))
+    algorithm = algorithms.get_algorithm(cfg.algo.name)
+    cfg = algorithm.prepared(cfg)
     # Ranks explore differently (env commands, resets, action noise); rank 0's model is broadcast in learn().
-    teacher = None
-    if cfg.algo.name == "distillation":
-        if not cfg.teacher_run:
-            raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
-        teacher = load_run_config(Path(cfg.teacher_run))
-        if teacher.algo.name != "ppo" or teacher.task.history_length != 1:
-            raise UserError(f"teacher run {cfg.teacher_run} is not a one-frame PPO run (a teacher task)")
-        # The student's envs compute the teacher's own observation terms for it to label with.
-        cfg = dataclasses.replace(
-            cfg, task=dataclasses.replace(cfg.task, teacher_obs=teacher.task.policy_obs)
-        )
     seed_everything(cfg.seed + info.rank)
     env = make_env(rank_config(cfg, info))
-    runner_class = StudentRunner if teacher is not None else Runner
-    # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
-    with contextlib.redirect_stdout(io.StringIO()):
-        runner = runner_class(env, rsl_rl_config(cfg, teacher), log_dir=str(run_dir), progress=cfg.progress)
-    runner.add_git_repo_to_log(str(REPO_ROOT))
+    runner = algorithm.make_runner(cfg, env, run_dir, cfg.progress)
+    if cfg.init_from and not hasattr(runner, "init_weights"):
+        raise UserError(f"algo={cfg.algo.name} cannot start from init_from (PPO-style runners only)")
     if cfg.resume:
         runner.load(str(checkpoint))
-    elif teacher is not None:
-        runner.load_teacher(latest_checkpoint(Path(cfg.teacher_run)))
     remaining = cfg.max_iterations - runner.current_learning_iteration
     if remaining <= 0:
         raise UserError(

@@ -125,6 +125,10 @@ def test_privileged_term_in_policy_group_is_rejected(term: str) -> None:
 def test_no_task_feeds_its_policy_a_privileged_term(task: str) -> None:
     cfg = small_config(f"task={task}")
     policy_terms = {t.name for t in cfg.task.policy_obs}
+    if cfg.task.privileged_policy and cfg.task.family == "fb":
+        # An FB actor reads the base velocity (judged in sim2sim; a robot needs an estimator): nothing else.
+        assert policy_terms - set(obs_terms.DEPLOYABLE) == {"base_lin_vel"}
+        return
     if cfg.task.privileged_policy:  # only a teacher, and only one that a student task distills
         assert (
             task.endswith("_teacher") and task.removesuffix("_teacher") + "_student" in registry.task_names()

@@ -117,7 +117,7 @@ def test_resume_keeps_the_adaptive_samplers_failure_statistics(clip_path: Path, 
 
     run = tmp_path / "run"
     train(tracking_config(clip_path, "max_iterations=2", "algo.num_steps_per_env=8", f"run_dir={run}"))
-    saved = torch.load(latest_checkpoint(run), weights_only=True)["command_state"]["sampler"]
+    saved = torch.load(latest_checkpoint(run), weights_only=True)["env_state"]["commands"]["sampler"]
     cfg = load_run_config(run)
     runner = Runner(make_env(cfg), rsl_rl_config(cfg), log_dir=str(tmp_path / "b"), progress=False)
     fresh = runner.env.commands.sampler.state_dict()

@@ -100,3 +100,38 @@ def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path) -> None:
     )
     assert report["falls"] == 0, report
     assert json.loads((run / "eval" / "report.json").read_text()) == report
+
+
+def test_init_from_starts_a_fresh_run_from_another_runs_weights(tmp_path: Path) -> None:
+    base = ["max_iterations=1", "algo.num_steps_per_env=4", "algo.save_interval=1"]
+    source = tmp_path / "flat"
+    train(small_config(*base, f"run_dir={source}"))
+    saved = torch.load(latest_checkpoint(source), weights_only=False)
+
+    # The new run's first checkpoint is one update away from the source's weights, not from a fresh
+    # init: the first layer moved far less than a fresh network's distance from them.
+    tuned = tmp_path / "tuned"
+    train(small_config(*base, "seed=7", f"init_from={source}", f"run_dir={tuned}"))
+    fresh = tmp_path / "fresh"
+    train(small_config(*base, "seed=7", f"run_dir={fresh}"))
+    tuned_ckpt = torch.load(latest_checkpoint(tuned), weights_only=False)
+    fresh_ckpt = torch.load(latest_checkpoint(fresh), weights_only=False)
+    assert tuned_ckpt["iterations_done"] == 1  # the source's iteration count is not taken
+    key = next(k for k in saved["actor_state_dict"] if k.endswith("weight"))
+    to_source = (tuned_ckpt["actor_state_dict"][key] - saved["actor_state_dict"][key]).norm()
+    fresh_gap = (fresh_ckpt["actor_state_dict"][key] - saved["actor_state_dict"][key]).norm()
+    assert to_source < 0.2 * fresh_gap, (to_source, fresh_gap)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["init_from=/no/such/run"], "init_from=/no/such/run: no such run folder or checkpoint"),
+        (["init_from=x", "resume=true"], "init_from starts a fresh run"),
+    ],
+)
+def test_init_from_bad_input_is_one_line(tmp_path: Path, overrides: list[str], message: str) -> None:
+    from legged_rl.compose import UserError
+
+    with pytest.raises(UserError, match=message):
+        train(small_config("max_iterations=1", f"run_dir={tmp_path / 'r'}", *overrides))

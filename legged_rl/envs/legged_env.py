@@ -430,6 +430,30 @@ class LeggedEnv(VecEnv):
             sums[ids] = 0.0
         return log
 
+    # ----- what a checkpoint keeps -----
+    def state_dict(self) -> dict:
+        """The env state a resumed run goes on from (tensors and plain data): each env's terrain
+        curriculum row, and the command term's own state (e.g. a tracker's failure statistics)."""
+        state = {}
+        if self.terrain.curriculum is not None:
+            state["terrain_levels"] = torch.from_numpy(self.terrain.curriculum.levels.copy())
+        commands = self.commands.state_dict()
+        if commands:
+            state["commands"] = commands
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore a `state_dict()`. Curriculum rows apply from each env's next reset; with another
+        env count, the saved rows are drawn from at random, so their spread is kept."""
+        curriculum = self.terrain.curriculum
+        if "terrain_levels" in state and curriculum is not None:
+            levels = np.clip(np.asarray(state["terrain_levels"]), 0, curriculum.num_levels - 1)
+            if len(levels) != curriculum.num_envs:
+                levels = curriculum.rng.choice(levels, size=curriculum.num_envs)
+            curriculum.levels[:] = levels
+        if "commands" in state:
+            self.commands.load_state_dict(state["commands"])
+
     def reset_all(self) -> None:
         self._reset(torch.arange(self.num_envs))
 

@@ -29,6 +29,12 @@ FIELD_SINCE = {
     "success": 5,
 }
 """The version that added each field with a default; a file of that version or later must carry it."""
+OPTIONAL_FIELDS = ("backward", "prompts")
+"""Fields added to v5 later (with the FB export and its `prompt` command kind): written by every
+export since, read as {} where absent (earlier v5 files); readers that predate them ignore the keys
+and refuse the `prompt` kind as unknown."""
+PROMPT_KINDS = ("reward", "goal")
+"""What a prompt's z was computed from: a reward function over buffer states, or a goal state."""
 HELD_JOINTS_MODES = ("welded", "servoed")
 """How training held the `held_joints`: welded at `target_pos` (no dofs), or servoed there by PD."""
 VELOCITY_AXES = ("lin_vel_x", "lin_vel_y", "ang_vel_yaw")
@@ -107,6 +113,12 @@ class Contract:
     success: dict = field(default_factory=dict)
     """The sim2sim success protocol for a velocity policy: {episodes, duration_s, command_ranges,
     max_lin_vel_rmse_mps, max_yaw_rate_rmse_radps}; {} for other kinds and files before v5. (Since v5.)"""
+    backward: dict = field(default_factory=dict)
+    """A `prompt` policy's backward map B, a second ONNX file: {file (beside the policy), observation
+    (its input terms, as `observation`'s)}; {} for other kinds. (v5, optional.)"""
+    prompts: dict = field(default_factory=dict)
+    """A `prompt` policy's prompts by name: {kind: "reward" | "goal", z: [d floats], source: {...},
+    reward: {function, params} (reward prompts only)}; {} for other kinds. (v5, optional.)"""
 
     @property
     def obs_dim(self) -> int:
@@ -146,6 +158,8 @@ class Contract:
         values = {}
         for f in fields(cls):
             added = FIELD_SINCE.get(f.name, 1)
+            if f.name in OPTIONAL_FIELDS and KEY_PREFIX + f.name not in meta:
+                continue  # the default: a file from before these fields
             if f.name == "command" and version < 4:
                 values["command"] = velocity_command_block(*(_load(meta, k) for k in LEGACY_COMMAND_KEYS))
             elif KEY_PREFIX + f.name in meta or version >= added:
@@ -196,6 +210,8 @@ class Contract:
         validate_latency(self.action_latency_steps)
         validate_reset(self.reset)
         validate_success(self.success, self.command_kind)
+        validate_backward(self.backward, self.command_kind)
+        validate_prompts(self.prompts, self.command_kind, self.backward)
 
 
 def older_defaults(values: dict) -> dict:
@@ -260,6 +276,66 @@ def validate_success(block: object, command_kind: str) -> None:
                 f"contract 'success.command_ranges.{axis}' is {ranges[axis]!r};"
                 " it must be [lo, hi] with lo <= hi"
             )
+
+
+def validate_backward(block: object, command_kind: str) -> None:
+    """{} (no B), or for a `prompt` policy exactly {file, observation}."""
+    if block == {}:
+        return
+    if command_kind != "prompt":
+        raise ContractError(
+            f"contract 'backward' is for prompt policies; a {command_kind} policy's must be {{}}"
+        )
+    if not isinstance(block, dict) or set(block) != {"file", "observation"}:
+        raise ContractError(
+            f"contract 'backward' is {block!r}; it must be {{}} or have exactly file, observation"
+        )
+    if not (isinstance(block["file"], str) and block["file"]):
+        raise ContractError(f"contract 'backward.file' is {block['file']!r}; it must name an ONNX file")
+    terms = block["observation"]
+    if not isinstance(terms, list) or not terms:
+        raise ContractError("contract 'backward.observation' must list B's input terms")
+    for term in terms:
+        if not isinstance(term, dict) or not {"name", "size", "scale", "clip"} <= set(term):
+            raise ContractError(f"backward observation term {term} lacks name/size/scale/clip")
+
+
+def validate_prompts(prompts: object, command_kind: str, backward: dict) -> None:
+    """{}, or for a `prompt` policy with a `backward` block (its terms are what prompts are scored
+    on) each prompt's kind, z (all of one length) and source, and a reward prompt's reward function
+    and parameters."""
+    if not isinstance(prompts, dict):
+        raise ContractError(f"contract 'prompts' is {prompts!r}; it must map name -> prompt")
+    if prompts and not backward:
+        raise ContractError("contract 'prompts' needs a 'backward' block (B's file and terms)")
+    if prompts and command_kind != "prompt":
+        raise ContractError(
+            f"contract 'prompts' is for prompt policies; a {command_kind} policy's must be {{}}"
+        )
+    lengths = set()
+    for name, prompt in prompts.items():
+        where = f"contract prompt '{name}'"
+        if not isinstance(prompt, dict):
+            raise ContractError(f"{where} is {prompt!r}; it must be a dict")
+        keys = {"kind", "z", "source"} | ({"reward"} if prompt.get("kind") == "reward" else set())
+        if set(prompt) != keys:
+            raise ContractError(f"{where} must have exactly {sorted(keys)} (kind one of {PROMPT_KINDS})")
+        if prompt["kind"] not in PROMPT_KINDS:
+            raise ContractError(f"{where}: kind {prompt['kind']!r} is not one of {PROMPT_KINDS}")
+        z = prompt["z"]
+        if not (isinstance(z, list) and z and all(map(_is_number, z))):
+            raise ContractError(f"{where}: z must be a non-empty list of finite numbers")
+        lengths.add(len(z))
+        if not isinstance(prompt["source"], dict):
+            raise ContractError(f"{where}: source must be a dict")
+        if prompt["kind"] == "reward":
+            reward = prompt["reward"]
+            ok = isinstance(reward, dict) and set(reward) == {"function", "params"}
+            ok = ok and isinstance(reward["function"], str) and isinstance(reward["params"], dict)
+            if not ok or not all(map(_is_number, reward["params"].values())):
+                raise ContractError(f"{where}: reward must be {{function: str, params: {{name: number}}}}")
+    if len(lengths) > 1:
+        raise ContractError(f"contract prompts' z's differ in length: {sorted(lengths)}")
 
 
 def validate_reset(block: object) -> None:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from legged_rl.eval.contract import ContractError
 from legged_rl.eval.motion import MotionSchedule, MotionScorer, validate_motion_params
+from legged_rl.eval.prompt import PromptSchedule, PromptScorer, validate_prompt_params
 from legged_rl.eval.schedules import CommandSchedule, VelocitySchedule, validate_velocity_params
 from legged_rl.eval.scorers import Scorer, VelocityScorer
 
@@ -72,3 +73,4 @@ register_command_kind(
     "velocity", validate=validate_velocity_params, schedule=VelocitySchedule, scorer=VelocityScorer
 )
 register_command_kind("motion", validate=validate_motion_params, schedule=MotionSchedule, scorer=MotionScorer)
+register_command_kind("prompt", validate=validate_prompt_params, schedule=PromptSchedule, scorer=PromptScorer)

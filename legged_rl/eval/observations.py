@@ -44,7 +44,7 @@ class RobotState:
     """(P, 2) height-scan points in the base's yaw frame."""
     scan_offset_m: float = 0.0
     ground_height: Callable[[np.ndarray], np.ndarray] | None = None
-    """Terrain height at (..., 2) world points."""
+    """Terrain height at (..., 2) world points (the evaluator's robot always gives it; None: flat at 0)."""
 
     @property
     def base_quat(self) -> np.ndarray:
@@ -81,6 +81,13 @@ def base_lin_vel(s: RobotState) -> np.ndarray:
     return rotate_inverse(s.base_quat, s.qvel[s.root_dof : s.root_dof + 3])
 
 
+def base_height(s: RobotState) -> np.ndarray:
+    """(1,) base frame origin's height above the terrain under it, m (the env's `base_height`)."""
+    base = s.qpos[s.root_qpos : s.root_qpos + 3]
+    ground = 0.0 if s.ground_height is None else float(s.ground_height(base[:2]))
+    return np.array([base[2] - ground])
+
+
 def foot_contact(s: RobotState) -> np.ndarray:
     return (s.foot_forces > s.contact_threshold_n).astype(np.float64)
 
@@ -106,7 +113,15 @@ PRIVILEGED_TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
 }
 """Simulator truths a teacher policy reads; the evaluator computes them to score a teacher."""
 
-ALL_TERMS = {**TERMS, **PRIVILEGED_TERMS}
+BACKWARD_TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {
+    **{name: TERMS[name] for name in ("base_ang_vel", "projected_gravity", "joint_pos_rel", "joint_vel")},
+    "base_lin_vel": base_lin_vel,
+    "base_height": base_height,
+}
+"""What an FB policy's backward map B may read (its contract's `backward.observation`), and so
+what its prompts are scored on: the MuJoCo state alone, no command."""
+
+ALL_TERMS = {**TERMS, **PRIVILEGED_TERMS, **BACKWARD_TERMS}
 
 
 def build_observation(terms: list[dict], state: RobotState) -> np.ndarray:

@@ -45,6 +45,7 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
         privileged = term["name"] in eval_obs.PRIVILEGED_TERMS and bool(contract.privileged)
         if term["name"] not in eval_obs.TERMS and not privileged:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
+    check_prompt_inputs(session, contract)
     for term in contract.estimates:
         if term["name"] not in eval_obs.TRUTH_TERMS:
             raise ContractError(f"estimate term '{term['name']}' is unknown to this evaluator")
@@ -52,6 +53,28 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
     if contract.estimates and (len(outputs) < 2 or outputs[1].shape[-1] != contract.estimate_dim):
         raise ContractError(f"the contract promises a second output of {contract.estimate_dim} estimates")
     return session, contract
+
+
+def check_prompt_inputs(session: ort.InferenceSession, contract: Contract) -> None:
+    """A `prompt` policy's graph has a second input `z` as wide as its prompts' z's, and B's terms
+    are ones this evaluator computes; any other policy's graph has one input."""
+    inputs = session.get_inputs()
+    if contract.command_kind != "prompt":
+        if len(inputs) != 1:
+            raise ContractError(
+                f"ONNX graph has {len(inputs)} inputs; a {contract.command_kind} policy has one"
+            )
+        return
+    if len(inputs) != 2 or inputs[1].name != "z":
+        raise ContractError("a prompt policy's ONNX graph takes two inputs, obs and z")
+    widths = {len(p["z"]) for p in contract.prompts.values()}
+    if widths and widths != {inputs[1].shape[-1]}:
+        raise ContractError(
+            f"ONNX input z has {inputs[1].shape[-1]} features; the prompts' z's have {widths}"
+        )
+    for term in contract.backward.get("observation", []):
+        if term["name"] not in eval_obs.BACKWARD_TERMS:
+            raise ContractError(f"backward observation term '{term['name']}' is unknown to this evaluator")
 
 
 class Policy:
@@ -62,6 +85,10 @@ class Policy:
         self.session, self.contract = load_policy(self.path)
         c = self.contract
         self.input_name = self.session.get_inputs()[0].name
+        inputs = self.session.get_inputs()
+        self.z_input = inputs[1].name if len(inputs) > 1 else None
+        self.z: np.ndarray | None = None
+        """A prompt policy's z, (d,) float32, fed with every observation (see `eval/prompt.py`)."""
         frame_dim = c.obs_dim // c.history_length
         self.history = np.zeros((c.history_length, frame_dim), dtype=np.float32)
         """The policy's input frames, oldest first; refilled with the first frame after a reset."""
@@ -88,7 +115,12 @@ class Policy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The action, (num_actions,) float64; also keeps the policy's `estimate` where it has one."""
-        outputs = self.session.run(None, {self.input_name: obs[None]})
+        feed = {self.input_name: obs[None]}
+        if self.z_input is not None:
+            if self.z is None:
+                raise ContractError("this prompt policy has no z: choose one of its prompts (--prompt NAME)")
+            feed[self.z_input] = self.z[None]
+        outputs = self.session.run(None, feed)
         if self.contract.estimates:
             self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
         return outputs[0][0].astype(np.float64)

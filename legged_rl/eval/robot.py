@@ -98,7 +98,7 @@ class Robot:
 
     def _check_term_sizes(self) -> None:
         state = self.state()
-        for term in self.contract.observation:
+        for term in [*self.contract.observation, *self.contract.backward.get("observation", [])]:
             size = np.asarray(eval_obs.ALL_TERMS[term["name"]](state)).size
             if size != term["size"]:
                 raise ContractError(
@@ -141,6 +141,7 @@ class Robot:
             time_s=self.step_count * self.contract.control_dt_s,
             gait_period_s=self.contract.gait_period_s,
             motion=self.motion,
+            ground_height=self.ground_height,
             **self._privileged_state(),
         )
 
@@ -154,7 +155,6 @@ class Robot:
             "contact_threshold_n": p["contact_threshold_n"],
             "scan_points": np.asarray(p["height_scan_points"]),
             "scan_offset_m": p["height_scan_offset_m"],
-            "ground_height": self.ground_height,
         }
 
     def ground_height(self, xy: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.eval.policy import Policy, load_policy
+from legged_rl.eval.prompt import GOAL_THRESHOLD, prompt_params, prompt_z
 from legged_rl.eval.robot import Robot, contract_model
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
 from legged_rl.eval.scorers import EffortScorer, EstimateScorer, SurvivalScorer, estimate_errors
@@ -128,6 +129,10 @@ class EvalSettings:
     contract's; None uses the ones the policy was trained with."""
     motion: str | None = None
     """A tracker: another clip to track instead of the one embedded in the policy."""
+    prompt: str | None = None
+    """An FB policy: the name of the contract's prompt to run it with (its z is fixed)."""
+    goal_threshold: float = GOAL_THRESHOLD
+    """A goal prompt counts as reached once ||B(s) - z|| / sqrt(d) is below this."""
     perturbation: Perturbation = field(default_factory=Perturbation)
     """What is changed about the robot (physics step, friction, payload, gains, latency)."""
 
@@ -154,6 +159,9 @@ def evaluate(
         if c.command_kind != "motion":
             raise ContractError(f"--motion needs a tracker; this policy's command kind is '{c.command_kind}'")
         params = params_with_clip(params, settings.motion, c.joint_names)
+    if c.command_kind == "prompt" or settings.prompt is not None:
+        params = prompt_params(c, policy_path, settings.prompt, settings.goal_threshold)
+        sim.policy.z = prompt_z(params)
     kind.validate(params)
     schedule = kind.schedule(params, c.control_dt_s, np.random.default_rng(settings.seed))
     scorers = [SurvivalScorer(), kind.scorer(params), EffortScorer(), EstimateScorer()]
@@ -189,6 +197,7 @@ def evaluate(
         "command_ranges": settings.command_ranges,
         "perturbation": settings.perturbation.as_dict(),
         **({"motion": report_name(settings.motion, out_dir)} if settings.motion else {}),
+        **({"prompt": settings.prompt, "prompt_kind": params["prompt"]["kind"]} if settings.prompt else {}),
         **summarise(scorers, episodes),
         "per_episode": [e.metrics for e in episodes],
         "rollout_mcap": report_name(mcap_path, out_dir),

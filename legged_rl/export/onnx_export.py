@@ -21,6 +21,7 @@ import torch
 from rsl_rl.models import MLPModel
 from rsl_rl.utils import resolve_callable
 
+from legged_rl.algorithms import get_algorithm
 from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
@@ -28,9 +29,16 @@ from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.eval.contract import CONTRACT_VERSION, VELOCITY_AXES, Contract, success_block
-from legged_rl.train import actor_config, latest_checkpoint, load_run_config, make_env, policy_group
+from legged_rl.train import latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
+
+
+def _outputs_estimates(cfg: TrainConfig) -> bool:
+    """Whether the exported graph also outputs the estimator's prediction (DreamWaq); an algorithm
+    that exports through its own `exporter` (FB) estimates nothing."""
+    export = get_algorithm(cfg.algo.name).export
+    return export is not None and export.estimates
 
 
 def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
@@ -71,7 +79,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
             {"name": t.name, "size": int(obs_terms.ALL_TERMS[t.name](env).shape[-1]), "scale": t.scale}
             for t in task.estimator_obs
         ]
-        if cfg.algo.name == "dreamwaq"
+        if _outputs_estimates(cfg)
         else [],
         privileged=privileged_info(cfg, env) if task.privileged_policy else {},
         held_joints_mode="welded" if robot.lock_held_joints else "servoed",
@@ -126,9 +134,11 @@ def privileged_info(cfg: TrainConfig, env: LeggedEnv) -> dict:
 
 
 def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
-    """The deployed network of a run (PPO's or DreamWaq's actor, or a distilled student)."""
-    role = "student" if cfg.algo.name == "distillation" else "actor"
-    actor_cfg = actor_config(cfg)
+    """The deployed network of a run, as its algorithm exports it (PPO's or DreamWaq's actor, a
+    distilled student)."""
+    export = get_algorithm(cfg.algo.name).policy_export()
+    role = export.role
+    actor_cfg = export.model(cfg)
     actor_class = resolve_callable(actor_cfg.pop("class_name"))
     groups = {role: [policy_group(cfg)]}
     actor = actor_class(env.get_observations(), groups, role, env.num_actions, **actor_cfg)
@@ -145,6 +155,11 @@ def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
 def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None = None) -> Path:
     """Write `<run_dir>/policy.onnx` (or `out`) and check it against torch; returns the path."""
     cfg = load_run_config(run_dir)
+    exporter = get_algorithm(cfg.algo.name).run_exporter()
+    if exporter is not None:  # an algorithm with an export of its own (FB)
+        if checkpoint is not None:
+            raise UserError(f"algo={cfg.algo.name} exports the run's latest checkpoint; no other")
+        return exporter(run_dir, out)
     checkpoint = checkpoint or latest_checkpoint(run_dir)
     env = make_env(cfg, num_envs=1)
     actor = load_actor(cfg, checkpoint, env)

@@ -1,0 +1,51 @@
+defaults:
+  - fb_schema
+  - override /robot@_global_.robot: tiny_quad
+  # FB by default; the per-prompt PPO baselines: algo=ppo task.reward_prompt=<prompt>.
+  - override /algo@_global_.algo: fb
+
+# Reward-free TinyQuad for forward-backward (FB) agents: small and fast, the CI smoke of FB and of
+# its per-prompt PPO baselines (`algo=ppo task.reward_prompt=walk`). The TinyQuad stands with
+# its base ~0.20 m above the ground and falls below 0.09 m.
+name: fb_tiny_quad
+description: TinyQuad (8 joints) reward-free for FB agents, prompted to stand, walk, turn and crouch
+entry_point: tasks.fb.fb_task:FBTask
+episode_length_s: 10.0
+# The actor and F read the base's linear velocity: the walk and turn prompts are defined on it and
+# an FB policy has no history to estimate it from. On hardware a state estimator (DreamWaq's, or
+# leg odometry) would supply it; hence a privileged policy.
+privileged_policy: true
+policy_obs:
+  - {name: base_lin_vel, scale: 2.0, noise: 0.05}
+  - {name: base_ang_vel, scale: 0.25, noise: 0.1}
+  - {name: projected_gravity, scale: 1.0, noise: 0.02}
+  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+  - {name: joint_vel, scale: 0.05, noise: 0.5}
+  - {name: last_action, scale: 1.0}
+# FB learns no critic of its own; a PPO baseline (task.reward_prompt) uses this one.
+critic_obs:
+  - {name: base_lin_vel, scale: 2.0}
+  - {name: base_ang_vel, scale: 0.25}
+  - {name: projected_gravity, scale: 1.0}
+  - {name: base_height, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0}
+  - {name: joint_vel, scale: 0.05}
+  - {name: last_action, scale: 1.0}
+  - {name: foot_contact, scale: 1.0}
+# What B reads and the prompt rewards are computed from (legged_rl/terms/prompts.py), noise-free.
+backward_obs:
+  - {name: base_lin_vel, scale: 1.0}
+  - {name: base_ang_vel, scale: 1.0}
+  - {name: projected_gravity, scale: 1.0}
+  - {name: base_height, scale: 1.0}
+  - {name: joint_pos_rel, scale: 1.0}
+  - {name: joint_vel, scale: 0.05}
+rewards: {}
+prompts:
+  stand_still: {reward: stand_still}
+  walk: {reward: walk, params: {vx: 0.5}}
+  walk_back: {reward: walk, params: {vx: -0.3}}
+  turn_left: {reward: turn, params: {yaw_rate: 1.0}}
+  crouch: {reward: crouch, params: {height: 0.15}}
+randomization:
+  friction: [0.8, 1.2]

@@ -1,0 +1,185 @@
+"""Reward-free tasks for forward-backward (FB) agents, with named reward prompts.
+
+An FB agent trains on this env without task rewards: it reads the `policy` group (actor and F) and
+the `backward` group (B, and what prompt rewards are computed from: `task.backward_obs`, noise-free).
+Afterwards it is prompted with the rewards of `task.prompts` (`legged_rl.terms.prompts`), computed from
+stored backward observations (`FBTask.prompt_reward_of`) or from the env's current step
+(`FBTask.prompt_reward`). With `task.reward_prompt` set, the env's reward is that prompt's reward
+times the control dt: the same task then trains a PPO baseline of that prompt.
+
+There is no command (the `prompt` command term holds no state); episodes start in the default pose
+at a random heading, and falls end them, as in the velocity task.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from legged_rl.compose import UserError
+from legged_rl.config import TrainConfig
+from legged_rl.envs import observations as obs_terms
+from legged_rl.envs.commands import CommandTerm
+from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.sim.model import SensorRequest
+from legged_rl.terms.prompts import resolve_prompt, split_features
+from tasks.locomotion import rewards
+
+BACKWARD_GROUP = "backward"
+"""The observation group B reads."""
+
+
+class PromptCommand(CommandTerm):
+    """No command state: what an FB policy is asked for is its z, chosen outside the env."""
+
+    kind = "prompt"
+
+    def __init__(self, num_envs: int) -> None:
+        self.num_envs = num_envs
+
+    def contract(self) -> dict:
+        return {"kind": "prompt", "params": {}}
+
+
+def hand_height(env: FBTask) -> torch.Tensor:
+    """(num_envs, H) height of each of `task.hand_sites` above the terrain under it (privileged)."""
+    pos = env.sensordata[:, env.hand_pos_idx]
+    return pos[..., 2] - env.terrain.height_at(pos[..., :2])
+
+
+class FBTask(LeggedEnv):
+    # Regularisers only (none reads a command): a task may weight them in `rewards`; FB uses none.
+    reward_functions = {
+        name: getattr(rewards, name)
+        for name in (
+            "lin_vel_z",
+            "ang_vel_xy",
+            "flat_orientation",
+            "torques",
+            "joint_acc",
+            "action_rate",
+            "feet_slip",
+            "undesired_contacts",
+            "self_collision",
+            "joint_limits",
+            "alive",
+            "termination",
+        )
+    }
+    observation_functions = {"hand_height": hand_height}
+
+    def __init__(self, cfg: TrainConfig, num_envs: int | None = None) -> None:
+        task = cfg.task
+        if not task.backward_obs:
+            raise UserError("an FB task needs task.backward_obs (what B reads)")
+        if BACKWARD_GROUP in task.observation_groups:
+            raise UserError(
+                f"task.observation_groups may not name '{BACKWARD_GROUP}': task.backward_obs is it"
+            )
+        features = [term.name for term in task.backward_obs]
+        self.prompt_functions = {name: resolve_prompt(name, task.prompts, features) for name in task.prompts}
+        """Each configured prompt's reward, bound to its parameters: features -> (...,)."""
+        if task.reward_prompt:
+            resolve_prompt(task.reward_prompt, task.prompts)
+            weighted = sorted(k for k, w in task.rewards.items() if w != 0.0)
+            if weighted:
+                raise UserError(
+                    f"task.reward_prompt trains on the prompt's reward alone: task.rewards must be"
+                    f" empty (it weights {weighted})"
+                )
+        super().__init__(cfg, num_envs)
+        self.backward_widths = self._term_widths(task.backward_obs)
+        """Width of each `task.backward_obs` term in the backward group, in order (for split_features)."""
+        self.prompt_sums = {name: torch.zeros(self.num_envs, dtype=torch.float64) for name in task.prompts}
+        self._step_prompt_rewards: dict[str, torch.Tensor] = {}
+
+    # ----- LeggedEnv -----
+    def make_command(self) -> PromptCommand:
+        return PromptCommand(self.num_envs)
+
+    def sensors(self) -> list[SensorRequest]:
+        hands = [SensorRequest("framepos", site, f"{site}_pos") for site in self.task_cfg.hand_sites]
+        return [*super().sensors(), *hands]
+
+    @property
+    def hand_pos_idx(self) -> torch.Tensor:
+        """(H, 3) sensordata columns of the hand sites' world positions."""
+        if not hasattr(self, "_hand_pos_idx"):
+            self._hand_pos_idx = self._sensor_adr([f"{s}_pos" for s in self.task_cfg.hand_sites], 3)
+        return self._hand_pos_idx
+
+    def _check_obs_terms(self) -> None:
+        super()._check_obs_terms()
+        known = self.observation_terms
+        for term in self.task_cfg.backward_obs:
+            if term.name not in known:
+                raise UserError(f"unknown observation term '{term.name}' in task.backward_obs")
+            if obs_terms.command_kind_of(term.name) is not None:
+                raise UserError(f"task.backward_obs term '{term.name}' reads a command; an FB task has none")
+        names = {t.name for g in (self.task_cfg.policy_obs, self.task_cfg.backward_obs) for t in g}
+        if "hand_height" in names and not self.task_cfg.hand_sites:
+            raise UserError("observation term 'hand_height' needs task.hand_sites")
+
+    def _observations(self, policy: torch.Tensor, final: bool = False):
+        groups = super()._observations(policy, final)
+        groups[BACKWARD_GROUP] = self.backward_observation()
+        return groups
+
+    def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
+        total = super()._reward(fell, exploded)  # the weighted `rewards` (none for FB)
+        # Every prompt's reward of the state this step reached (before any reset): what
+        # prompt_reward() answers until the next step, and what the episode logs sum.
+        features = self.backward_features()
+        self._step_prompt_rewards = {
+            name: torch.where(exploded, 0.0, fn(features)) for name, fn in self.prompt_functions.items()
+        }
+        for name, r in self._step_prompt_rewards.items():
+            self.prompt_sums[name] += r * self.control_dt_s
+        if self.task_cfg.reward_prompt:
+            total = total + self._step_prompt_rewards[self.task_cfg.reward_prompt] * self.control_dt_s
+        return total
+
+    def _episode_log(self, ids: torch.Tensor, terminated: torch.Tensor, exploded: torch.Tensor) -> dict:
+        log = super()._episode_log(ids, terminated, exploded)
+        for name, sums in self.prompt_sums.items():
+            # Like Episode_Reward/*: the episode's sum of r·dt over the full episode length, in [0, 1].
+            log[f"Episode_Prompt/{name}"] = (sums[ids] / self.task_cfg.episode_length_s).mean().item()
+            sums[ids] = 0.0
+        return log
+
+    # ----- the FB side -----
+    def backward_observation(self) -> torch.Tensor:
+        """(num_envs, sum(backward_widths)) float32: the `backward` group of the current state."""
+        return self._observe(self.task_cfg.backward_obs, noise=False)
+
+    def backward_features(self, backward_obs: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """{term name: (..., width) float64 raw value} of `backward_obs` (default: the current state's)."""
+        obs = self.backward_observation() if backward_obs is None else backward_obs
+        return split_features(obs.double(), self.task_cfg.backward_obs, self.backward_widths)
+
+    def prompt_reward(self, name: str) -> torch.Tensor:
+        """(num_envs,) float64 reward in [0, 1] of the configured prompt `name` at the state the last
+        step reached (for envs whose episode ended there, their final state, before the reset);
+        before any step, of the current state. An exploded env's reward is 0."""
+        if name not in self.prompt_functions:
+            resolve_prompt(name, self.task_cfg.prompts)  # raises the UserError naming the known ones
+        if name in self._step_prompt_rewards:
+            return self._step_prompt_rewards[name]
+        return self.prompt_functions[name](self.backward_features())
+
+    def prompt_reward_of(self, name: str, backward_obs):
+        """(...,) reward of the configured prompt `name` for stored backward observations
+        (..., sum(backward_widths)), torch or numpy: what a reward prompt weighs B(s') by."""
+        if name not in self.prompt_functions:
+            resolve_prompt(name, self.task_cfg.prompts)
+        obs = (
+            backward_obs.double()
+            if isinstance(backward_obs, torch.Tensor)
+            else backward_obs.astype("float64")
+        )
+        return self.prompt_functions[name](
+            split_features(obs, self.task_cfg.backward_obs, self.backward_widths)
+        )
+
+    def _term_widths(self, terms) -> list[int]:
+        by_name = self.observation_terms
+        return [int(by_name[term.name](self).shape[-1]) for term in terms]
