@@ -3,8 +3,11 @@ that reward alone for as many env steps as the FB run collected, both scored ali
 
 Each prompt's FB z comes from `legged-rl prompt` (reward prompt over the run's buffer); the PPO
 baseline trains `algo=ppo task.reward_prompt=<prompt>` on the same task, seed and env count. Both
-are scored by `legged_rl.algos.fb.prompting.episode_scores`: noise-free actions, the same seeded
-starts, the prompt's mean per-step reward over full episodes (0 after a fall). The ratio is FB / PPO.
+are scored by `legged_rl.algos.fb.prompting.episode_scores` (the same seeded starts, the prompt's
+mean per-step reward over full episodes, 0 after a fall) in two modes: each policy's mean action,
+and actions drawn with each one's own training noise (PPO's learned std, FB's fixed truncated
+normal), seeded. A short PPO run can depend on its noise (a gait its mean action does not keep up),
+so the ratio FB / PPO is given per mode, and the headline takes each one's better mode.
 
     python scripts/fb_vs_ppo.py runs/fb_quad --ppo-root runs/fb_quad_ppo --json fb_vs_ppo.json
 """
@@ -12,21 +15,22 @@ starts, the prompt's mean per-step reward over full episodes (0 after a fall). T
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import math
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
-import numpy as np
-import onnxruntime as ort
 import torch
+from tensordict import TensorDict
 
-from legged_rl.algos.fb.prompting import episode_scores, make_prompt, mean_step_reward
-from legged_rl.export.onnx_export import export_run
+from legged_rl.algos.fb.prompting import episode_scores, load_run, make_prompt, mean_step_reward
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
-from legged_rl.train import latest_checkpoint, load_run_config
+from legged_rl.train import Runner, latest_checkpoint, load_run_config, make_env, ppo_config
 
 
 def fb_env_steps(run_dir: Path) -> int:
@@ -57,17 +61,40 @@ def train_ppo(fb_run: Path, prompt: str, run_dir: Path, env_steps: int, num_envs
     subprocess.run([sys.executable, "-m", "legged_rl.cli", "train", *overrides], check=True, env=env)
 
 
-def onnx_actor(run_dir: Path):
-    """The PPO run's exported actor as `act(policy_obs) -> actions` (its mean, noise-free)."""
-    path = export_run(run_dir, run_dir / "policy.onnx")
-    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    name = session.get_inputs()[0].name
+def ppo_actor(run_dir: Path, sampled: bool, seed: int):
+    """The PPO run's actor as `act(policy_obs) -> actions`: its mean, or a seeded draw of its
+    Gaussian (rsl-rl's own distribution, learned std)."""
+    cfg = load_run_config(run_dir)
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = Runner(
+            make_env(cfg, num_envs=1), ppo_config(cfg), log_dir=tempfile.mkdtemp(), progress=False
+        )
+    runner.load(str(latest_checkpoint(run_dir)))
+    actor = runner.alg.actor
+    torch.manual_seed(seed)  # rsl-rl's distribution draws from torch's global stream
 
+    @torch.no_grad()
     def act(policy: torch.Tensor) -> torch.Tensor:
-        rows = [session.run(None, {name: row[None].numpy().astype(np.float32)})[0][0] for row in policy]
-        return torch.from_numpy(np.stack(rows))
+        obs = TensorDict({"policy": policy}, batch_size=[policy.shape[0]])
+        return actor(obs, stochastic_output=sampled)
 
     return act
+
+
+def fb_actor(fb_run, z: torch.Tensor, sampled: bool, seed: int):
+    generator = torch.Generator().manual_seed(seed)
+    bound = fb_run.cfg.algo.action_bound
+
+    @torch.no_grad()
+    def act(policy: torch.Tensor) -> torch.Tensor:
+        return fb_run.agent.act(policy, z, explore=sampled, generator=generator) * bound
+
+    return act
+
+
+def score(cfg, act, prompt: str, episodes: int, seed: int) -> float:
+    values = episode_scores(cfg, act, episodes, seed, lambda env, _: env.prompt_reward(prompt))
+    return mean_step_reward(values)
 
 
 def main() -> None:
@@ -94,29 +121,27 @@ def main() -> None:
         "seed": args.seed,
         "rows": [],
     }
+    fb_run = load_run(args.fb_run)
     for prompt in prompts:
+        spec = f"reward={prompt}"
         record = json.loads(
-            make_prompt(args.fb_run, f"reward={prompt}", episodes=args.episodes, seed=args.seed).read_text()
+            make_prompt(args.fb_run, spec, episodes=args.episodes, seed=args.seed).read_text()
         )
+        z = torch.tensor(record["z"])
         ppo_dir = args.ppo_root / prompt
         train_ppo(args.fb_run, prompt, ppo_dir, steps, num_envs, args.threads)
         ppo_cfg = load_run_config(ppo_dir)
-        ppo_values = episode_scores(
-            ppo_cfg,
-            onnx_actor(ppo_dir),
-            args.episodes,
-            args.seed,
-            lambda env, _, p=prompt: env.prompt_reward(p),
-        )
-        ppo = mean_step_reward(ppo_values)
-        fb, random_mean = record["eval"]["prompt"], record["eval"]["random_z_mean"]
-        row = {
-            "prompt": prompt,
-            "fb": fb,
-            "random_z": random_mean,
-            "ppo": ppo,
-            "ppo_run": str(ppo_dir),
-            "ratio": fb / ppo if ppo > 0 else None,
+        row = {"prompt": prompt, "ppo_run": str(ppo_dir), "random_z": record["eval"]["random_z_mean"]}
+        for mode, sampled in (("mean", False), ("sampled", True)):
+            fb = score(fb_run.cfg, fb_actor(fb_run, z, sampled, args.seed), prompt, args.episodes, args.seed)
+            ppo_act = ppo_actor(ppo_dir, sampled, args.seed)
+            ppo = score(ppo_cfg, ppo_act, prompt, args.episodes, args.seed)
+            row |= {f"fb_{mode}": fb, f"ppo_{mode}": ppo}
+        fb_best, ppo_best = max(row["fb_mean"], row["fb_sampled"]), max(row["ppo_mean"], row["ppo_sampled"])
+        row |= {
+            "fb_best": fb_best,
+            "ppo_best": ppo_best,
+            "ratio": fb_best / ppo_best if ppo_best > 0 else None,
         }
         report["rows"].append(row)
         args.json.write_text(json.dumps(report, indent=2) + "\n")

@@ -22,6 +22,7 @@ from legged_rl.export.onnx_export import (
     PARITY_TOLERANCE,
     build_contract,
     export_policy,
+    export_run,
     load_actor,
     parity_error,
     read_metadata,
@@ -258,3 +259,8 @@ def test_observation_normaliser_is_exported(tiny_run: Path, run, tmp_path: Path)
     )
     np.testing.assert_allclose(perturbed, _torch(actor.as_onnx(False).eval(), x), rtol=0, atol=1e-5)
     assert not list(tmp_path.glob(".*tmp*")), "export must not leave its temporary file"
+
+
+def test_export_out_makes_its_folder(tiny_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "new" / "folder" / "policy.onnx"
+    assert export_run(tiny_run, out) == out and out.is_file()

@@ -314,3 +314,21 @@ def test_export_refuses_bad_prompt_files(fb_run: FBRun, tmp_path: Path) -> None:
     with pytest.raises(UserError, match="reward prompt 'fly' is not in the run's task.prompts"):
         export_run(run)
     assert not list(run.glob("*.onnx")) and not list(run.glob(".*.tmp"))
+
+
+SHIPPED_FB = REPO_ROOT / "assets" / "policies" / "fb_quadruped"
+
+
+@pytest.mark.parametrize("prompt", ["stand_still", "crouch"])
+def test_shipped_fb_policy_reproduces_its_report(prompt: str, tmp_path: Path) -> None:
+    """The shipped FB actor, prompted, scores what its eval_report.json says on the hardware-like
+    quadruped (and stays up), from the contract's z alone."""
+    model = "assets/robots/quadruped/quadruped_hw.xml"
+    shipped = json.loads((SHIPPED_FB / "eval_report.json").read_text())
+    row = next(r for r in shipped["rows"] if r["prompt"] == prompt and r["model"] == model)
+    args = ["eval", str(SHIPPED_FB / "policy.onnx"), "--prompt", prompt, "--episodes", "10"]
+    args += ["--duration", "10", "--no-video", "--model", str(REPO_ROOT / model), "--out", str(tmp_path)]
+    assert main(args) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["falls"] == row["falls"] == 0
+    assert report["prompt_reward_mean"] == pytest.approx(row["prompt_reward_mean"], rel=1e-3)

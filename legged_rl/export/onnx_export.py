@@ -155,6 +155,8 @@ def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
 def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None = None) -> Path:
     """Write `<run_dir>/policy.onnx` (or `out`) and check it against torch; returns the path."""
     cfg = load_run_config(run_dir)
+    if out is not None:  # `--out somewhere/new/policy.onnx` makes its folder
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
     exporter = get_algorithm(cfg.algo.name).run_exporter()
     if exporter is not None:  # an algorithm with an export of its own (FB)
         if checkpoint is not None:
