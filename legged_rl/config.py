@@ -6,7 +6,7 @@ Hydra composes `configs/` over these dataclasses (registered as `train_schema`),
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -364,6 +364,16 @@ class FBTaskConfig(TaskConfig):
     heldout_clips: list[str] = field(default_factory=list)
     """Clips kept out of the expert set (even where `expert_clips` matches them): the unseen clips
     that goal and tracking prompts are judged on."""
+    reset_from_clips: float = 0.0
+    """Share of episodes that start at a random frame of the expert set (reference-state
+    initialisation) instead of the default pose; prompts are still scored from the default pose."""
+
+
+def without_clip_starts(cfg: TrainConfig) -> TrainConfig:
+    """`cfg` with every episode of an FB task starting in the default pose (scratch envs, scoring)."""
+    if getattr(cfg.task, "reset_from_clips", 0.0) == 0.0:
+        return cfg
+    return replace(cfg, task=replace(cfg.task, reset_from_clips=0.0))
 
 
 TASK_SCHEMAS: dict[str, type[TaskConfig]] = {

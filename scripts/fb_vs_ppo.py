@@ -74,7 +74,7 @@ def ppo_actor(run_dir: Path, sampled: bool, seed: int):
     torch.manual_seed(seed)  # rsl-rl's distribution draws from torch's global stream
 
     @torch.no_grad()
-    def act(policy: torch.Tensor) -> torch.Tensor:
+    def act(policy: torch.Tensor, _t: int) -> torch.Tensor:
         obs = TensorDict({"policy": policy}, batch_size=[policy.shape[0]])
         return actor(obs, stochastic_output=sampled)
 
@@ -86,14 +86,14 @@ def fb_actor(fb_run, z: torch.Tensor, sampled: bool, seed: int):
     bound = fb_run.cfg.algo.action_bound
 
     @torch.no_grad()
-    def act(policy: torch.Tensor) -> torch.Tensor:
+    def act(policy: torch.Tensor, _t: int) -> torch.Tensor:
         return fb_run.agent.act(policy, z, explore=sampled, generator=generator) * bound
 
     return act
 
 
 def score(cfg, act, prompt: str, episodes: int, seed: int) -> float:
-    values = episode_scores(cfg, act, episodes, seed, lambda env, _: env.prompt_reward(prompt))
+    values = episode_scores(cfg, act, episodes, seed, lambda env, _goal, _t: env.prompt_reward(prompt))
     return mean_step_reward(values)
 
 

@@ -62,7 +62,7 @@ def test_parity_with_torch(tiny_run: Path, run) -> None:
     actor = _actor(tiny_run, cfg, env)
     graph = actor.as_onnx(False).eval()
     contract = build_contract(cfg, env)
-    assert parity_error(graph, policy, contract.obs_dim) < PARITY_TOLERANCE <= 1e-5
+    assert parity_error(graph, policy, {"obs": contract.obs_dim}) < PARITY_TOLERANCE <= 1e-5
 
     x = np.random.default_rng(42).uniform(-4.0, 4.0, size=(64, contract.obs_dim)).astype(np.float32)
     out = _ort(policy, x)

@@ -15,6 +15,7 @@ from legged_rl.envs.math import rotate_inverse
 from legged_rl.logging.mcap_log import read_scalars
 from legged_rl.train import make_env, train
 from tasks.fb.expert import ClipRows, ExpertMotions, expand_clips
+from tasks.tracking.tracking import RobotReference
 
 WALK = "assets/motions/g1/deepmimic_walk.npz"
 """A clip in the repository (DeepMimic's walk retargeted to the G1), so CI needs no data folder."""
@@ -60,6 +61,31 @@ def test_clip_rows_are_the_env_terms_at_the_clip_state(env):
     # Hands of a walking robot hang at hip height, below the shoulders.
     hands = f["hand_height"]
     assert bool(((hands > 0.5) & (hands < 1.1)).all())
+
+
+def test_a_share_of_episodes_starts_on_clip_frames():
+    env = make_env(g1_config("num_envs=200", "task.reset_from_clips=0.5", "seed=3"))
+    ref = RobotReference.load(env, WALK)
+    # Each env's joints against the nearest clip frame: zero for a clip start, the default pose's
+    # (reset noise and all) distance for the others.
+    gap = torch.cdist(env.joint_pos, ref.joint_pos).min(dim=1).values
+    on_clip = gap < 1e-6
+    assert 70 <= int(on_clip.sum()) <= 130  # about half of 200
+    assert bool((gap[~on_clip] > 0.05).all())
+    off_default = (env.joint_pos - env.default_joint_pos).abs().max(dim=1).values
+    assert bool((off_default[~on_clip] <= env.task_cfg.reset_joint_noise_rad + 1e-9).all())
+    # The clip's height, on the env's own spawn point rather than the clip's ground track.
+    frame = torch.cdist(env.joint_pos[on_clip], ref.joint_pos).argmin(dim=1)
+    np.testing.assert_allclose(env.base_pos[on_clip, 2], ref.root_pos[frame, 2], atol=1e-9)
+    start = env.terrain.spawn_points(torch.arange(env.num_envs))
+    np.testing.assert_allclose(env.base_pos[:, :2], start[:, :2], atol=1e-9)
+
+
+def test_clip_starts_need_clips_and_a_share_in_the_unit_interval():
+    with pytest.raises(UserError, match="reset_from_clips must lie in"):
+        make_env(g1_config("task.reset_from_clips=1.5"))
+    with pytest.raises(UserError, match="reset_from_clips needs task.expert_clips"):
+        make_env(g1_config("task.expert_clips=[]"))
 
 
 def test_expert_windows_stay_inside_one_clip():

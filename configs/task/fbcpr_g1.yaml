@@ -57,6 +57,9 @@ expert_clips:
   - g1/g1_moves/karate/*.csv
   - g1/g1_moves/bonus/*.csv
   - assets/motions/g1/deepmimic_walk.npz
+# Half the episodes start at a random frame of the expert clips (reference-state initialisation, as
+# the tracker does): 1 M steps from the default pose alone never left it upright (docs/fb.md).
+reset_from_clips: 0.5
 heldout_clips:
   - g1/g1_moves/bonus/B_HandsUp.csv
   - g1/g1_moves/dance/J_ShortDance16_JazzWalk.csv

@@ -14,21 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
-import math
 import os
-import warnings
 from pathlib import Path
 
-import numpy as np
-import onnx
-import onnxruntime as ort
 import torch
 from torch import nn
 
 from legged_rl.algos.fb.agent import FBAgent
 from legged_rl.algos.fb.config import FBAlgoConfig
-from legged_rl.checkpoint import load_checkpoint, partial_path
+from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.eval.contract import (
@@ -38,7 +32,7 @@ from legged_rl.eval.contract import (
     validate_motion_reference,
     validate_prompt_z,
 )
-from legged_rl.export.onnx_export import PARITY_TOLERANCE, build_contract
+from legged_rl.export.onnx_export import build_contract, stage_onnx
 from legged_rl.train import latest_checkpoint, load_run_config, make_env
 
 PROMPTS_DIR = "prompts"
@@ -72,7 +66,7 @@ def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None =
     z_dim = agent.cfg.z_dim
     contract = fb_contract(cfg, env, backward_out.name, read_prompts(run_dir, cfg, z_dim))
     actor = PromptedActor(agent.actor, float(getattr(cfg.algo, "action_bound", 1.0))).eval()
-    staged = stage_onnx(actor, {"obs": widths["obs"], "z": z_dim}, ["actions"], out, contract)
+    staged = stage_onnx(actor, {"obs": widths["obs"], "z": z_dim}, ["actions"], out, contract.to_metadata())
     try:
         staged_backward = stage_onnx(agent.backward_net.eval(), {"obs": widths["goal"]}, ["z"], backward_out)
     except BaseException:
@@ -220,56 +214,3 @@ def prompt_entry(saved: dict, path: Path, cfg: TrainConfig, z_dim: int) -> dict:
 def _floats(x):
     """A number or (nested) list of numbers as floats (JSON ints become floats)."""
     return [_floats(v) for v in x] if isinstance(x, list) else float(x)
-
-
-# ----- ONNX -----
-def stage_onnx(
-    graph: nn.Module, inputs: dict[str, int], outputs: list[str], out: Path, contract: Contract | None = None
-) -> Path:
-    """Export `graph` (inputs by name and width, one dynamic batch shared by all) with the contract's
-    metadata where given, check onnxruntime against torch, and return the checked file: `out`'s
-    partial path, for the caller to rename onto `out` (so a failed export never replaces a file)."""
-    tmp = partial_path(out)
-    batch = torch.export.Dim("batch")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)  # torch 2.13's exporter about its own internals
-        # ...and that obs and z share one batch axis, which is what it is told.
-        warnings.filterwarnings("ignore", message="# The axis name", category=UserWarning)
-        logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
-        torch.onnx.export(
-            graph,
-            tuple(torch.zeros(2, width) for width in inputs.values()),
-            str(tmp),
-            input_names=list(inputs),
-            output_names=outputs,
-            dynamic_shapes=tuple({0: batch} for _ in inputs),
-            external_data=False,
-            dynamo=True,
-            verbose=False,
-        )
-    model = onnx.load(str(tmp))
-    if contract is not None:
-        onnx.helper.set_model_props(model, contract.to_metadata())
-    onnx.checker.check_model(model)
-    onnx.save(model, str(tmp))
-    error = parity_error(graph, tmp, inputs)
-    if error >= PARITY_TOLERANCE:
-        tmp.unlink()
-        raise RuntimeError(f"ONNX {out.name} differs from torch by {error:.2e} (>= {PARITY_TOLERANCE})")
-    return tmp
-
-
-def parity_error(graph: nn.Module, path: Path, inputs: dict[str, int], n: int = 256, seed: int = 0) -> float:
-    """Max |onnxruntime - torch| on random inputs wider than training's (z's on the sphere)."""
-    rng = np.random.default_rng(seed)
-    feed = {name: rng.normal(scale=3.0, size=(n, width)).astype(np.float32) for name, width in inputs.items()}
-    if "z" in feed:
-        z = feed["z"]
-        feed["z"] = (z * math.sqrt(z.shape[-1]) / np.linalg.norm(z, axis=-1, keepdims=True)).astype(
-            np.float32
-        )
-    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    (ort_out,) = session.run(None, feed)
-    with torch.no_grad():
-        torch_out = graph(*(torch.from_numpy(x) for x in feed.values())).numpy()
-    return float(np.abs(ort_out - torch_out).max())

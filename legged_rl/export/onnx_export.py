@@ -22,7 +22,7 @@ from rsl_rl.models import MLPModel
 from rsl_rl.utils import resolve_callable
 
 from legged_rl.algorithms import get_algorithm
-from legged_rl.checkpoint import load_checkpoint
+from legged_rl.checkpoint import load_checkpoint, partial_path
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs_terms
@@ -177,47 +177,70 @@ def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
     expected = ["actions", "estimate"] if contract.estimates else ["actions"]
     if output_names != expected:
         raise RuntimeError(f"policy graph outputs {output_names}; the contract promises {expected}")
-    obs_dim = contract.obs_dim
-    tmp = out.with_name(f".{out.name}.tmp")
+    os.replace(stage_onnx(graph, {"obs": contract.obs_dim}, output_names, out, contract.to_metadata()), out)
+
+
+def stage_onnx(
+    graph: torch.nn.Module,
+    inputs: dict[str, int],
+    outputs: list[str],
+    out: Path,
+    metadata: dict | None = None,
+) -> Path:
+    """Export `graph` (inputs by name and width, one dynamic batch axis shared by all) with
+    `metadata` as its metadata_props, check it and onnxruntime against torch, and return the checked
+    file: `out`'s partial path, for the caller to rename onto `out` (a failed export replaces
+    nothing)."""
+    tmp = partial_path(out)
     batch = torch.export.Dim("batch")
     with warnings.catch_warnings():
-        # torch 2.13's exporter warns about its own internal pytree API; nothing for users to act on.
+        # torch 2.13's exporter warns about its own internal pytree API; nothing for users to act on,
         warnings.simplefilter("ignore", FutureWarning)
+        # ...that inputs share one batch axis, which is what it is told,
+        warnings.filterwarnings("ignore", message="# The axis name", category=UserWarning)
         # ...and logs that torchvision ops are absent, which a policy MLP never uses.
         logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
         torch.onnx.export(
             graph,
-            (torch.zeros(1, obs_dim),),
+            tuple(torch.zeros(2, width) for width in inputs.values()),
             str(tmp),
-            input_names=["obs"],
-            output_names=output_names,
-            dynamic_shapes={"x": {0: batch}},
+            input_names=list(inputs),
+            output_names=outputs,
+            dynamic_shapes=tuple({0: batch} for _ in inputs),
             external_data=False,
             dynamo=True,
             verbose=False,
         )
     model = onnx.load(str(tmp))
-    for key, value in contract.to_metadata().items():
-        entry = model.metadata_props.add()
-        entry.key, entry.value = key, value
+    if metadata:
+        onnx.helper.set_model_props(model, metadata)
     onnx.checker.check_model(model)
     onnx.save(model, str(tmp))
-    max_diff = parity_error(graph, tmp, obs_dim)
-    if max_diff >= PARITY_TOLERANCE:
+    error = parity_error(graph, tmp, inputs)
+    if error >= PARITY_TOLERANCE:
         tmp.unlink()
-        raise RuntimeError(f"ONNX output differs from torch by {max_diff:.2e} (>= {PARITY_TOLERANCE})")
-    os.replace(tmp, out)
+        raise RuntimeError(f"ONNX {out.name} differs from torch by {error:.2e} (>= {PARITY_TOLERANCE})")
+    return tmp
 
 
-def parity_error(graph: torch.nn.Module, onnx_path: Path, obs_dim: int, n: int = 256, seed: int = 0) -> float:
-    """Max |onnxruntime - torch| over every output, on random observations (wider than the
-    training range), relative to the output's size where it exceeds 1: far outside the training
-    range (a flat-ground height scan has a tiny std) outputs grow, and float32 rounding with them."""
-    x = np.random.default_rng(seed).normal(scale=3.0, size=(n, obs_dim)).astype(np.float32)
+def parity_error(
+    graph: torch.nn.Module, onnx_path: Path, inputs: dict[str, int], n: int = 256, seed: int = 0
+) -> float:
+    """Max |onnxruntime - torch| over every output, on random inputs wider than the training range
+    (an input named `z` on the sphere of radius sqrt(d), as FB's z's are), relative to the output's
+    size where it exceeds 1: far outside the training range (a flat-ground height scan has a tiny
+    std) outputs grow, and float32 rounding with them."""
+    rng = np.random.default_rng(seed)
+    feed = {name: rng.normal(scale=3.0, size=(n, width)).astype(np.float32) for name, width in inputs.items()}
+    if "z" in feed:
+        z = feed["z"]
+        feed["z"] = (z * math.sqrt(z.shape[-1]) / np.linalg.norm(z, axis=-1, keepdims=True)).astype(
+            np.float32
+        )
     session = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
-    ort_outs = session.run(None, {session.get_inputs()[0].name: x})
+    ort_outs = session.run(None, feed)
     with torch.no_grad():
-        torch_outs = graph(torch.from_numpy(x))
+        torch_outs = graph(*(torch.from_numpy(x) for x in feed.values()))
     if isinstance(torch_outs, torch.Tensor):
         torch_outs = (torch_outs,)
     return max(

@@ -12,14 +12,12 @@ import glob
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from legged_rl.compose import UserError
 from legged_rl.config import REPO_ROOT
 from legged_rl.motion.data import motion_data_dir
-from legged_rl.motion.lookup import resample
-from tasks.tracking.tracking import load_reference, reference_state
+from tasks.tracking.tracking import RobotReference, reference_state
 
 ENCODE_ENVS = 512
 """Parallel envs of the scratch env that encodes clip frames."""
@@ -59,23 +57,17 @@ class ClipRows:
     """(T, goal_dim) float32 backward rows."""
 
 
-class ClipReference:
-    """A resampled clip's root and joint trajectories as float64 tensors, joints in the env's order."""
+class StartFrames:
+    """Every frame of some clips, concatenated (`RobotReference` tensors): states an episode may
+    start from (`reference_state` at any frame index below `num_frames`)."""
 
-    def __init__(self, env, path: Path) -> None:
-        clip = resample(load_reference(str(path)), 1.0 / env.control_dt_s)
-        missing = sorted(set(env.robot_cfg.joint_names) - set(clip.joint_names))
-        if missing:
-            raise UserError(f"motion clip {path} lacks the policy joints {missing}")
-        joints = [clip.joint_names.index(j) for j in env.robot_cfg.joint_names]
-        self.num_frames = clip.num_frames
-        for name in ("root_pos", "root_quat", "root_lin_vel", "root_ang_vel"):
-            setattr(self, name, torch.from_numpy(np.array(getattr(clip, name))))
-        self.joint_pos = torch.from_numpy(np.array(clip.joint_pos[:, joints]))
-        self.joint_vel = torch.from_numpy(np.array(clip.joint_vel[:, joints]))
+    def __init__(self, refs: list[RobotReference]) -> None:
+        for name in ("root_pos", "root_quat", "root_lin_vel", "root_ang_vel", "joint_pos", "joint_vel"):
+            setattr(self, name, torch.cat([getattr(ref, name) for ref in refs]))
+        self.num_frames = len(self.joint_pos)
 
 
-def encode_reference(scratch, ref: ClipReference) -> torch.Tensor:
+def encode_reference(scratch, ref: RobotReference) -> torch.Tensor:
     """(T, goal_dim) float32 backward rows of every frame of `ref`, computed in `scratch` (an FB task
     env, whose own state this overwrites)."""
     n, rows = scratch.num_envs, []
@@ -90,7 +82,10 @@ def encode_reference(scratch, ref: ClipReference) -> torch.Tensor:
 
 def encode_clips(scratch, paths: list[Path]) -> list[ClipRows]:
     """Each clip's backward rows (`encode_reference`)."""
-    return [ClipRows(path.stem, encode_reference(scratch, ClipReference(scratch, path))) for path in paths]
+    return [
+        ClipRows(path.stem, encode_reference(scratch, RobotReference.load(scratch, str(path))))
+        for path in paths
+    ]
 
 
 class ExpertMotions:

@@ -7,8 +7,10 @@ stored backward observations (`FBTask.prompt_reward_of`) or from the env's curre
 (`FBTask.prompt_reward`). With `task.reward_prompt` set, the env's reward is that prompt's reward
 times the control dt: the same task then trains a PPO baseline of that prompt.
 
-There is no command (the `prompt` command term holds no state); episodes start in the default pose
-at a random heading, and falls end them, as in the velocity task.
+There is no command (the `prompt` command term holds no state). Episodes start in the default pose
+at a random heading, or, for a share `task.reset_from_clips` of them, at a random frame of the
+expert clips (reference-state initialisation, as the tracker does: the buffer then holds states
+near the motions from the start); falls end them, as in the velocity task.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import torch
 
 from legged_rl.compose import UserError
-from legged_rl.config import TrainConfig
+from legged_rl.config import TrainConfig, without_clip_starts
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
@@ -24,25 +26,45 @@ from legged_rl.sim.model import SensorRequest
 from legged_rl.terms.prompts import resolve_prompt, split_features
 from tasks.fb.expert import (
     ENCODE_ENVS,
-    ClipReference,
     ExpertMotions,
+    StartFrames,
     encode_clips,
     encode_reference,
     expand_clips,
 )
 from tasks.locomotion import rewards
+from tasks.tracking.tracking import RobotReference, reference_state
 
 BACKWARD_GROUP = "backward"
 """The observation group B reads."""
 
 
 class PromptCommand(CommandTerm):
-    """No command state: what an FB policy is asked for is its z, chosen outside the env."""
+    """No command state: what an FB policy is asked for is its z, chosen outside the env. With
+    `starts`, a share `clip_share` of resets start at a random one of its frames."""
 
     kind = "prompt"
 
-    def __init__(self, num_envs: int) -> None:
-        self.num_envs = num_envs
+    def __init__(self, env: LeggedEnv, clip_share: float = 0.0, starts: StartFrames | None = None) -> None:
+        self.env, self.num_envs = env, env.num_envs
+        self.clip_share, self.starts = clip_share, starts
+
+    def reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        if self.starts is None:
+            return None
+        env, g = self.env, self.env.generator
+        qpos, qvel = env.default_reset_state(ids)
+        pick = torch.rand(len(ids), generator=g) < self.clip_share
+        if pick.any():
+            frames = torch.randint(0, self.starts.num_frames, (int(pick.sum()),), generator=g)
+            root = env.root_qpos
+            spawn = qpos[pick, root : root + 3].clone()  # the env's spawn point, at the default height
+            clip_qpos, clip_qvel = reference_state(env, qpos[pick], self.starts, frames)
+            # The clip's pose and height above the floor, moved onto this env's spawn point.
+            clip_qpos[:, root : root + 2] = spawn[:, :2]
+            clip_qpos[:, root + 2] += spawn[:, 2] - env.robot_cfg.init_base_height_m
+            qpos[pick], qvel[pick] = clip_qpos, clip_qvel
+        return qpos, qvel
 
     def contract(self) -> dict:
         return {"kind": "prompt", "params": {}}
@@ -56,23 +78,7 @@ def hand_height(env: FBTask) -> torch.Tensor:
 
 class FBTask(LeggedEnv):
     # Regularisers only (none reads a command): a task may weight them in `rewards`; FB uses none.
-    reward_functions = {
-        name: getattr(rewards, name)
-        for name in (
-            "lin_vel_z",
-            "ang_vel_xy",
-            "flat_orientation",
-            "torques",
-            "joint_acc",
-            "action_rate",
-            "feet_slip",
-            "undesired_contacts",
-            "self_collision",
-            "joint_limits",
-            "alive",
-            "termination",
-        )
-    }
+    reward_functions = {name: getattr(rewards, name) for name in rewards.REGULARISERS}
     observation_functions = {"hand_height": hand_height}
 
     def __init__(self, cfg: TrainConfig, num_envs: int | None = None) -> None:
@@ -102,7 +108,16 @@ class FBTask(LeggedEnv):
 
     # ----- LeggedEnv -----
     def make_command(self) -> PromptCommand:
-        return PromptCommand(self.num_envs)
+        task = self.task_cfg
+        if not 0.0 <= task.reset_from_clips <= 1.0:
+            raise UserError(f"task.reset_from_clips must lie in [0, 1], not {task.reset_from_clips}")
+        if task.reset_from_clips == 0.0:
+            return PromptCommand(self)
+        if not task.expert_clips:
+            raise UserError("task.reset_from_clips needs task.expert_clips (the clips episodes start on)")
+        paths = expand_clips(task.expert_clips, task.heldout_clips)
+        starts = StartFrames([RobotReference.load(self, str(path)) for path in paths])
+        return PromptCommand(self, task.reset_from_clips, starts)
 
     def sensors(self) -> list[SensorRequest]:
         hands = [SensorRequest("framepos", site, f"{site}_pos") for site in self.task_cfg.hand_sites]
@@ -195,7 +210,7 @@ class FBTask(LeggedEnv):
         if not task.expert_clips:
             raise UserError("algo.cpr.enabled needs task.expert_clips (the expert motions)")
         paths = expand_clips(task.expert_clips, task.heldout_clips)
-        scratch = type(self)(self.cfg, num_envs=ENCODE_ENVS)
+        scratch = type(self)(without_clip_starts(self.cfg), num_envs=ENCODE_ENVS)
         clips = encode_clips(scratch, paths)
         return ExpertMotions(clips, window)
 
@@ -204,7 +219,7 @@ class FBTask(LeggedEnv):
         state is overwritten: reset it before stepping on), and its reference {joint_pos (T, J) in
         the policy's order, root_pos (T, 3), root_quat (T, 4) w x y z}, float64."""
         path = expand_clips([clip])[0]
-        ref = ClipReference(self, path)
+        ref = RobotReference.load(self, str(path))
         rows = encode_reference(self, ref)
         return rows, {"joint_pos": ref.joint_pos, "root_pos": ref.root_pos, "root_quat": ref.root_quat}
 

@@ -132,3 +132,20 @@ def joint_deviation(env: LeggedEnv) -> torch.Tensor:
 def termination(env: LeggedEnv) -> torch.Tensor:
     # Falling ends the episode early; timeouts are not penalised.
     return env.fell.double()
+
+
+REGULARISERS = (
+    "lin_vel_z",
+    "ang_vel_xy",
+    "flat_orientation",
+    "torques",
+    "joint_acc",
+    "action_rate",
+    "feet_slip",
+    "undesired_contacts",
+    "self_collision",
+    "joint_limits",
+    "alive",
+    "termination",
+)
+"""The terms above that read no command: what a task without one (FB's) may weight."""

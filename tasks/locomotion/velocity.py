@@ -19,26 +19,15 @@ class VelocityTask(LeggedEnv):
     reward_functions = {
         name: getattr(rewards, name)
         for name in (
+            *rewards.REGULARISERS,
             "track_lin_vel_xy",
             "track_ang_vel_z",
-            "lin_vel_z",
-            "ang_vel_xy",
-            "flat_orientation",
-            "torques",
-            "joint_acc",
-            "action_rate",
             "feet_air_time",
             "base_height",
-            "feet_slip",
             "feet_clearance",
-            "undesired_contacts",
-            "self_collision",
-            "joint_limits",
             "gait_contact",
             "stand_still",
-            "alive",
             "joint_deviation",
-            "termination",
         )
     }
 

@@ -36,13 +36,38 @@ def load_reference(path: str) -> MotionClip:
     return load_robot_clip(p)[0]
 
 
+class RobotReference:
+    """A control-rate clip's root and joint trajectories as (T, .) float64 tensors (writable copies):
+    root_pos, root_quat (w x y z), root_lin_vel, root_ang_vel (world frame), and joint_pos, joint_vel
+    in the policy's joint order. What `reference_state` puts a robot in."""
+
+    def __init__(self, clip: MotionClip, joint_names: list[str], source: str) -> None:
+        missing = sorted(set(joint_names) - set(clip.joint_names))
+        if missing:
+            raise UserError(f"motion clip {source} lacks the policy joints {missing}")
+        joints = [clip.joint_names.index(j) for j in joint_names]
+        self.num_frames = clip.num_frames
+        self.joint_pos = _tensor(clip.joint_pos[:, joints])
+        self.joint_vel = _tensor(clip.joint_vel[:, joints])
+        self.root_pos, self.root_quat = _tensor(clip.root_pos), _tensor(clip.root_quat)
+        self.root_lin_vel, self.root_ang_vel = _tensor(clip.root_lin_vel), _tensor(clip.root_ang_vel)
+
+    @classmethod
+    def load(cls, env: LeggedEnv, path: str) -> RobotReference:
+        """The clip at `path` (any `load_reference` format) resampled to env's control rate."""
+        return cls(resample(load_reference(path), 1.0 / env.control_dt_s), env.robot_cfg.joint_names, path)
+
+
+def _tensor(array: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.array(array, dtype=np.float64))  # a writable copy
+
+
 def reference_state(
-    env: LeggedEnv, qpos: torch.Tensor, ref, frames: torch.Tensor
+    env: LeggedEnv, qpos: torch.Tensor, ref: RobotReference, frames: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(qpos, qvel) of env's robot at `frames` of a reference: `ref` holds (T, .) float64 tensors
-    root_pos, root_quat, joint_pos, root_lin_vel, root_ang_vel (world frame) and joint_vel, joints in
-    the policy's order. `qpos` (n, nq) gives everything else (joints outside the policy); it is
-    written in place."""
+    """(qpos, qvel) of env's robot at `frames` of a reference (a `RobotReference`, or anything with
+    its tensors). `qpos` (n, nq) gives everything else (joints outside the policy); it is written in
+    place."""
     root, dof = env.root_qpos, env.root_dof
     qpos[:, root : root + 3] = ref.root_pos[frames]
     qpos[:, root + 3 : root + 7] = ref.root_quat[frames]
@@ -71,27 +96,19 @@ class MotionCommand(CommandTerm):
         if clip.num_frames < 2:
             raise UserError(f"motion clip {cfg.clip} is shorter than two control steps")
         self.clip = clip
-        missing = sorted(set(env.robot_cfg.joint_names) - set(clip.joint_names))
-        if missing:
-            raise UserError(f"motion clip {cfg.clip} lacks the policy joints {missing}")
-        joints = [clip.joint_names.index(j) for j in env.robot_cfg.joint_names]
+        ref = RobotReference(clip, env.robot_cfg.joint_names, cfg.clip)
         bodies = env.tracked_bodies
         unknown = sorted(set(bodies) - set(clip.body_names))
         if unknown:
             raise UserError(f"motion clip {cfg.clip} has no bodies {unknown}")
         body_idx = [clip.body_names.index(b) for b in bodies]
-
-        def tensor(array: np.ndarray) -> torch.Tensor:
-            return torch.from_numpy(np.array(array, dtype=np.float64))  # a writable copy
-
-        self.joint_pos = tensor(clip.joint_pos[:, joints])
-        self.joint_vel = tensor(clip.joint_vel[:, joints])
-        self.body_pos = tensor(clip.body_pos[:, body_idx])  # (T, B, 3), B = env.tracked_bodies
-        self.body_quat = tensor(clip.body_quat[:, body_idx])
-        self.body_lin_vel = tensor(clip.body_lin_vel[:, body_idx])
-        self.body_ang_vel = tensor(clip.body_ang_vel[:, body_idx])
-        self.root_pos, self.root_quat = tensor(clip.root_pos), tensor(clip.root_quat)
-        self.root_lin_vel, self.root_ang_vel = tensor(clip.root_lin_vel), tensor(clip.root_ang_vel)
+        self.joint_pos, self.joint_vel = ref.joint_pos, ref.joint_vel
+        self.root_pos, self.root_quat = ref.root_pos, ref.root_quat
+        self.root_lin_vel, self.root_ang_vel = ref.root_lin_vel, ref.root_ang_vel
+        self.body_pos = _tensor(clip.body_pos[:, body_idx])  # (T, B, 3), B = env.tracked_bodies
+        self.body_quat = _tensor(clip.body_quat[:, body_idx])
+        self.body_lin_vel = _tensor(clip.body_lin_vel[:, body_idx])
+        self.body_ang_vel = _tensor(clip.body_ang_vel[:, body_idx])
         self.num_frames = clip.num_frames
         self.frame = torch.zeros(self.num_envs, dtype=torch.long)
         self.start_bin = torch.zeros(self.num_envs, dtype=torch.long)

@@ -27,7 +27,7 @@ from legged_rl.algos.fb.replay import ReplayBuffer
 from legged_rl.algos.fb.runner import BUFFER_FILE, POLICY_GROUP, build_agent, true_next_states
 from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
-from legged_rl.config import TrainConfig
+from legged_rl.config import TrainConfig, without_clip_starts
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.train import atomic_write_text, latest_checkpoint, load_run_config, make_env
 
@@ -138,17 +138,18 @@ def random_z(agent: FBAgent, count: int, seed: int) -> torch.Tensor:
 
 @torch.no_grad()
 def episode_scores(cfg: TrainConfig, act, episodes: int, seed: int, score) -> torch.Tensor:
-    """`act(policy_obs) -> env actions` (noise-free) in a fresh env of `episodes` envs (seeded:
-    every policy meets the same starts), one full episode each; `score(env, next_goal)` gives each
-    env's value of a step. Returns (episodes, steps) values, NaN after an env's episode ended.
-    A prompted FB actor and a per-prompt PPO baseline are scored by this same loop."""
-    env = make_env(dataclasses.replace(cfg, seed=seed), num_envs=episodes)
+    """`act(policy_obs, t) -> env actions` (noise-free) at step t in a fresh env of `episodes` envs
+    (seeded: every policy meets the same starts), one full episode each; `score(env, next_goal, t)`
+    gives each env's value of step t. Returns (episodes, steps) values, NaN after an env's episode ended.
+    A prompted FB actor and a per-prompt PPO baseline are scored by this same loop, from the
+    default pose (whatever share of training episodes started on clips)."""
+    env = make_env(dataclasses.replace(without_clip_starts(cfg), seed=seed), num_envs=episodes)
     policy = env.get_observations()[POLICY_GROUP]
     running = torch.ones(episodes, dtype=torch.bool)
     values = torch.full((episodes, env.max_episode_length), math.nan, dtype=torch.float64)
     for t in range(env.max_episode_length):
-        obs, _, done, extras = env.step(act(policy))
-        step = score(env, true_next_states(obs, extras)[1]).double()
+        obs, _, done, extras = env.step(act(policy, t))
+        step = score(env, true_next_states(obs, extras)[1], t).double()
         values[:, t] = torch.where(running, step, math.nan)
         running &= ~done.bool()
         if not running.any():
@@ -163,8 +164,14 @@ def mean_step_reward(values: torch.Tensor) -> float:
 
 
 def _fb_scores(run: FBRun, z: torch.Tensor, episodes: int, seed: int, score) -> torch.Tensor:
+    """`episode_scores` of the actor under one z (d,), or z row t at step t of a schedule (T, d)
+    (its last row after T steps)."""
     bound = run.cfg.algo.action_bound
-    return episode_scores(run.cfg, lambda policy: run.agent.act(policy, z) * bound, episodes, seed, score)
+
+    def act(policy: torch.Tensor, t: int) -> torch.Tensor:
+        return run.agent.act(policy, z if z.dim() == 1 else z[min(t, len(z) - 1)]) * bound
+
+    return episode_scores(run.cfg, act, episodes, seed, score)
 
 
 def prompt_return(
@@ -173,7 +180,9 @@ def prompt_return(
     """The mean per-step reward of the configured prompt `prompt` under z (d,) over `episodes`
     full episodes in a fresh, seeded training env: the episode's reward sum over its full length."""
     run = run if isinstance(run, FBRun) else load_run(Path(run))
-    return mean_step_reward(_fb_scores(run, z, episodes, seed, lambda env, _: env.prompt_reward(prompt)))
+    return mean_step_reward(
+        _fb_scores(run, z, episodes, seed, lambda env, _goal, _t: env.prompt_reward(prompt))
+    )
 
 
 def goal_distance(
@@ -184,7 +193,7 @@ def goal_distance(
     norm = run.agent.goal_normalizer
     target = norm(goal)
 
-    def distance(env, next_goal):
+    def distance(env, next_goal, _t):
         return (norm(next_goal) - target).pow(2).mean(-1).sqrt()
 
     values = _fb_scores(run, z, episodes, seed, distance)
@@ -196,22 +205,15 @@ def motion_error(
 ) -> float:
     """Mean joint-position RMSE (rad) to a clip's reference joint_pos (T, J) under the tracking z's
     z (T, d) (or one z (d,) for every step), over the clip's steps while each robot is up: z_t acts
-    at step t, whose state is compared with frame t + 1. Episodes start in the task's own way."""
+    at step t, whose state is compared with frame t + 1. Episodes start in the default pose."""
     steps = len(joint_pos) - 1
-    z = z.expand(steps + 1, -1) if z.dim() == 1 else z
-    clock = {"t": 0}
-    bound = run.cfg.algo.action_bound
 
-    def act(policy):
-        return run.agent.act(policy, z[min(clock["t"], steps)]) * bound
-
-    def error(env, _):
-        t = clock["t"] = clock["t"] + 1
-        if t > steps:
+    def error(env, _goal, t):
+        if t >= steps:
             return torch.full((env.num_envs,), math.nan, dtype=torch.float64)
-        return (env.joint_pos - joint_pos[t]).pow(2).mean(-1).sqrt()
+        return (env.joint_pos - joint_pos[t + 1]).pow(2).mean(-1).sqrt()
 
-    values = episode_scores(run.cfg, act, episodes, seed, error)
+    values = _fb_scores(run, z, episodes, seed, error)
     return float(values.nanmean(1).nanmean())
 
 
