@@ -39,7 +39,7 @@ def run_block(run: Path) -> dict:
     def total(key: str) -> float:
         return sum(v for _, v in scalars[key])
 
-    lengths = scalars.get("Train/mean_episode_length_s")
+    lengths = scalars.get("Episode/length_s")
     return {
         "env_steps": int(scalars["Train/env_steps"][-1][1]),
         "updates": int(scalars["Train/total_updates"][-1][1]),

@@ -98,6 +98,7 @@ def test_timeout_is_not_a_termination() -> None:
     assert (done == 1).all()
     assert (extras["time_outs"] == 1).all()
     assert extras["log"]["Episode_Termination/fall"] == 0.0
+    assert extras["log"]["Episode/length_s"] == pytest.approx(0.1)  # the full 5 steps
     assert (env.episode_length_buf == 0).all(), "timed-out envs must be reset"
 
 

@@ -122,7 +122,7 @@ def test_the_buffer_holds_final_observations_at_episode_ends(tmp_path: Path) -> 
     # Env 0: its fall at step 3 and a time-out at step 8; the others: time-outs at steps 5 and 10.
     assert ended == 2 + 2 * (NUM_ENVS - 1)
     # Per iteration, the mean length of the episodes that ended in it: env 0's 3 steps, then 5-step ones.
-    lengths = [v for _, v in read_run_scalars(run_segments(tmp_path))["Train/mean_episode_length_s"]]
+    lengths = [v for _, v in read_run_scalars(run_segments(tmp_path))["Episode/length_s"]]
     assert lengths == pytest.approx([0.06, 0.1, 0.1])
 
 

@@ -421,6 +421,7 @@ class LeggedEnv(VecEnv):
             for name, sums in self.episode_sums.items()
         }
         log["Episode_Termination/fall"] = terminated[ids].float().mean().item()
+        log["Episode/length_s"] = (self.episode_length_buf[ids].double() * self.control_dt_s).mean().item()
         if self.terrain.curriculum is not None:
             log["Curriculum/terrain_level"] = self.terrain.curriculum.mean_level()
         n_exploded = int(exploded.sum())

@@ -98,8 +98,6 @@ class FBRunner:
             self.agent_generator = torch.Generator(self.agent.device).manual_seed(cfg.seed + 2_000_003)
         self.rollout_z = RolloutZ(self.agent, env.num_envs, self.agent_generator)
         self.obs = env.get_observations()
-        self.episode_steps = torch.zeros(env.num_envs, dtype=torch.long)
-        """Steps each env's current episode has run (for the episode-length log)."""
         self.current_learning_iteration = 0
         self.transitions = 0
         """Env steps collected, summed over envs."""
@@ -173,10 +171,6 @@ class FBRunner:
             self.rollout_z.step(ended, goal_obs=goals, expert_windows=expert)
             for key, value in extras["log"].items():
                 logs[key].append(float(value))
-            self.episode_steps += 1
-            if ended.any():
-                logs["Train/mean_episode_length_s"] += (self.episode_steps[ended] * env.control_dt_s).tolist()
-                self.episode_steps[ended] = 0
             self.obs, policy = obs, obs[POLICY_GROUP]
         return logs
 
