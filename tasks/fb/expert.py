@@ -80,12 +80,9 @@ def encode_reference(scratch, ref: RobotReference) -> torch.Tensor:
     return torch.cat(rows).float()
 
 
-def encode_clips(scratch, paths: list[Path]) -> list[ClipRows]:
-    """Each clip's backward rows (`encode_reference`)."""
-    return [
-        ClipRows(path.stem, encode_reference(scratch, RobotReference.load(scratch, str(path))))
-        for path in paths
-    ]
+def encode_clips(scratch, references: list[tuple[str, RobotReference]]) -> list[ClipRows]:
+    """Each named clip's backward rows (`encode_reference`)."""
+    return [ClipRows(name, encode_reference(scratch, ref)) for name, ref in references]
 
 
 class ExpertMotions:

@@ -115,8 +115,7 @@ class FBTask(LeggedEnv):
             return PromptCommand(self)
         if not task.expert_clips:
             raise UserError("task.reset_from_clips needs task.expert_clips (the clips episodes start on)")
-        paths = expand_clips(task.expert_clips, task.heldout_clips)
-        starts = StartFrames([RobotReference.load(self, str(path)) for path in paths])
+        starts = StartFrames([ref for _, ref in self.expert_references()])
         return PromptCommand(self, task.reset_from_clips, starts)
 
     def sensors(self) -> list[SensorRequest]:
@@ -203,16 +202,22 @@ class FBTask(LeggedEnv):
             split_features(obs, self.task_cfg.backward_obs, self.backward_widths)
         )
 
+    def expert_references(self) -> list[tuple[str, RobotReference]]:
+        """The expert set, `task.expert_clips` less `task.heldout_clips`, at the control rate, by clip
+        name: loaded once, for the clip starts and FB-CPR's expert rows alike."""
+        if not hasattr(self, "_expert_references"):
+            task = self.task_cfg
+            paths = expand_clips(task.expert_clips, task.heldout_clips)
+            self._expert_references = [(path.stem, RobotReference.load(self, str(path))) for path in paths]
+        return self._expert_references
+
     def expert_motions(self, window: int) -> ExpertMotions:
-        """FB-CPR's expert set: `task.expert_clips` less `task.heldout_clips`, as backward rows,
-        encoded in a scratch copy of this env (whose state they would otherwise overwrite)."""
-        task = self.task_cfg
-        if not task.expert_clips:
+        """FB-CPR's expert set as backward rows, encoded in a scratch copy of this env (whose state
+        they would otherwise overwrite)."""
+        if not self.task_cfg.expert_clips:
             raise UserError("algo.cpr.enabled needs task.expert_clips (the expert motions)")
-        paths = expand_clips(task.expert_clips, task.heldout_clips)
         scratch = type(self)(without_clip_starts(self.cfg), num_envs=ENCODE_ENVS)
-        clips = encode_clips(scratch, paths)
-        return ExpertMotions(clips, window)
+        return ExpertMotions(encode_clips(scratch, self.expert_references()), window)
 
     def clip_reference(self, clip: str) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """One clip at the control rate: its backward rows (T, goal_dim), encoded in this env (its
