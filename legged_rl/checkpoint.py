@@ -8,12 +8,12 @@ unpickler (`weights_only=True`), which refuses every other global.
 
 from __future__ import annotations
 
-import os
 import pickle
 from pathlib import Path
 
 import torch
 
+from legged_rl.atomic import atomic_output, partial_path
 from legged_rl.compose import UserError, one_line
 
 
@@ -21,16 +21,9 @@ class UnsafeCheckpointError(UserError):
     """A checkpoint that names code to run when unpickled: refused, never loaded."""
 
 
-def partial_path(path: Path) -> Path:
-    """Where `path` is written before its atomic rename: hidden, so a glob for the real files
-    (`model_*.pt`) never picks up a write that a killed process left unfinished."""
-    return path.with_name(f".{path.name}.tmp")
-
-
 def atomic_torch_save(obj: object, path: Path) -> None:
-    tmp = partial_path(path)
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def remove_partial_writes(folder: Path, names: tuple[str, ...]) -> list[Path]:

@@ -20,15 +20,14 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    from legged_rl.compose import compose_config
+    from legged_rl.compose import UserError, check_override_syntax, compose_config, override_flag
     from legged_rl.train import load_run_config, train
 
     overrides = list(args.overrides)
-    if any(o.startswith("resume=") and o.split("=", 1)[1].lower() == "true" for o in overrides):
+    check_override_syntax(overrides)
+    if override_flag(overrides, "resume"):
         run_dir = next((o.split("=", 1)[1] for o in overrides if o.startswith("run_dir=")), "")
         if not run_dir:
-            from legged_rl.compose import UserError
-
             raise UserError("resume=true needs run_dir=<the run to continue>")
         # A resumed run keeps its own config; command-line overrides apply on top of it.
         cfg = load_run_config(Path(run_dir), overrides)
@@ -244,7 +243,7 @@ def _cmd_plot(args: argparse.Namespace) -> None:
     out = Path(args.out) if args.out else find_run_mcap(first).parent / "plots"
     try:
         paths = plot_runs(runs if len(runs) > 1 else {"": first}, out, args.tags)
-    except ValueError as err:  # an unknown --tags name
+    except ValueError as err:  # an unknown --tags name, a log without curves or not a log, --out a file
         raise UserError(str(err)) from None
     for path in paths:
         print(path)
@@ -395,8 +394,12 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         code = args.func(args)
-    except (UserError, ContractError, ModelError, FileNotFoundError) as err:
+    except (UserError, ContractError, ModelError) as err:
         print(f"legged-rl {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as err:  # a missing file, a full disk, a folder that takes no writes
+        where = f": {err.filename}" if err.filename else ""
+        print(f"legged-rl {args.command}: error: {err.strerror or err}{where}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"legged-rl {args.command}: interrupted", file=sys.stderr)

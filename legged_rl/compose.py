@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import BooleanNode, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from legged_rl import registry
@@ -35,6 +35,21 @@ def check_task_override(overrides: Sequence[str]) -> None:
             raise UserError(
                 f"unknown task '{value}'.{hint} Available tasks: {', '.join(registry.task_names())}"
             )
+
+
+def override_flag(overrides: Sequence[str], key: str) -> bool:
+    """The boolean `overrides` set `key` to (the last one wins; False if none), read the way the
+    typed config reads it: `resume=yes`, `on`, `1` and `true` all mean True."""
+    parser = OverridesParser.create()
+    value: object = False
+    for item in overrides:
+        parsed = parser.parse_override(item)
+        if parsed.key_or_group == key and not parsed.is_delete():
+            value = parsed.value()
+    try:
+        return bool(BooleanNode(value=value)._value())
+    except OmegaConfBaseException:
+        raise UserError(f"{key}={value}: not a boolean (true/false, yes/no, on/off, 1/0)") from None
 
 
 def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:

@@ -262,12 +262,16 @@ class TrainConfig:
     max_iterations: int = 150
     seed: int = 1
     run_dir: str = ""
-    """Where the run is written; empty means runs/<task>/<timestamp>."""
+    """Where the run is written; empty means runs/<task>/<timestamp>. A run's saved config leaves it
+    empty (the folder holding it is the run); `load_run_config` fills it in."""
     resume: bool = False
     """Continue the run in run_dir from its latest checkpoint."""
     device: str = "cpu"
     progress: bool = True
     """Show a progress bar instead of rsl-rl's per-iteration console block."""
+    log_git_diff: bool = False
+    """Copy the legged_rl checkout's uncommitted changes into RUN/git/<checkout>.diff (rsl-rl's code
+    state). Off by default: a run folder is often shared, and the diff may hold anything."""
     init_from: str = ""
     """A PPO run folder (its latest checkpoint) or checkpoint file whose actor and critic weights
     start this fresh run: fine-tuning, e.g. the flat G1 onto stairs. Its iterations, optimiser and
@@ -281,6 +285,15 @@ class TrainConfig:
     for ppo, dreamwaq and distillation. Hydra composes it untyped; `compose.typed_config` types it."""
     backend: BackendConfig = MISSING
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
+
+    def __post_init__(self) -> None:
+        # Checked when a config is typed (compose, a saved run's config), before any folder is made.
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, not {self.num_envs}")
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be at least 1, not {self.max_iterations}")
+        if not 0 <= self.seed < 2**32:  # numpy's and torch's seed range
+            raise ValueError(f"seed must be in [0, 2**32), not {self.seed}")
 
 
 @dataclass

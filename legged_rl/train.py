@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import os
 import random
 import re
 from collections.abc import Callable
@@ -21,12 +20,14 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import algorithms, distributed, registry
-from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, partial_path, remove_partial_writes
+from legged_rl.atomic import atomic_write_text
+from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, remove_partial_writes
 from legged_rl.compose import UserError, one_line, typed_config
 from legged_rl.config import REPO_ROOT, TrainConfig
 from legged_rl.distributed import DistInfo
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.logging.progress import ProgressBar
+from legged_rl.run_lock import locked_run_folder
 
 CONFIG_FILE = "config.yaml"
 _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
@@ -173,8 +174,22 @@ def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
     return trainer.train_config(cfg) if teacher is None else trainer.train_config(cfg, teacher)
 
 
-class _ProgressLogger(Logger):
-    """rsl-rl's Logger with its per-iteration console block replaced by a one-line progress bar."""
+class _RunLogger(Logger):
+    """rsl-rl's Logger storing the code state (the checkout's `git diff`) only when asked to."""
+
+    git_diff = False
+
+    def _store_code_state(self) -> list[str]:
+        if not self.git_diff:
+            return []
+        if not (REPO_ROOT / ".git").exists():  # installed outside a checkout: no diff to take
+            return []
+        self.git_status_repos = [str(REPO_ROOT)]  # ours only; rsl-rl adds its own install's
+        return super()._store_code_state()
+
+
+class _ProgressLogger(_RunLogger):
+    """The run's Logger with rsl-rl's per-iteration console block replaced by a one-line progress bar."""
 
     bar: ProgressBar | None = None
 
@@ -199,19 +214,17 @@ class Runner(OnPolicyRunner):
 
     def __init__(self, env: LeggedEnv, train_cfg: dict, log_dir: str, progress: bool = True) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device="cpu")
-        if progress:
-            old = self.logger
-            self.logger = _ProgressLogger(
-                log_dir=log_dir,
-                cfg=self.cfg,
-                env_cfg=env.cfg,
-                num_envs=env.num_envs,
-                is_distributed=self.is_distributed,
-                gpu_world_size=self.gpu_world_size,
-                gpu_global_rank=self.gpu_global_rank,
-                device=self.device,
-            )
-            self.logger.git_status_repos = old.git_status_repos
+        self.logger = (_ProgressLogger if progress else _RunLogger)(
+            log_dir=log_dir,
+            cfg=self.cfg,
+            env_cfg=env.cfg,
+            num_envs=env.num_envs,
+            is_distributed=self.is_distributed,
+            gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank,
+            device=self.device,
+        )
+        self.logger.git_diff = env.cfg.log_git_diff
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU setup for CPU ranks under torchrun: gloo and "cpu", not NCCL and cuda:<rank>."""
@@ -317,7 +330,6 @@ class RslRlTrainer:
         # rsl-rl prints whole network summaries on construction; the config in the MCAP has them.
         with contextlib.redirect_stdout(io.StringIO()):
             runner = self.runner_class(env, self.train_config(cfg), log_dir=str(run_dir), progress=progress)
-        runner.add_git_repo_to_log(str(REPO_ROOT))
         if not cfg.resume:
             runner.start(cfg)
         return runner
@@ -326,12 +338,6 @@ class RslRlTrainer:
 PPO_TRAINER = RslRlTrainer(ppo_config)
 DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = partial_path(path)
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def latest_checkpoint(run_dir: Path) -> Path:
@@ -347,7 +353,8 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None) -> TrainC
     if not path.is_file():
         raise UserError(f"{run_dir} is not a legged_rl run (no {CONFIG_FILE})")
     try:
-        return typed_config(OmegaConf.load(path), OmegaConf.from_dotlist(overrides or []))
+        where = OmegaConf.create({"run_dir": str(run_dir)})  # saved configs leave it empty
+        return typed_config(OmegaConf.load(path), where, OmegaConf.from_dotlist(overrides or []))
     except Exception as err:
         raise UserError(f"cannot read {path}: {str(err).splitlines()[0]}") from err
 
@@ -359,7 +366,7 @@ def seed_everything(seed: int) -> None:
 
 
 def make_env(cfg: TrainConfig, num_envs: int | None = None) -> LeggedEnv:
-    env_class = registry.resolve_entry_point(cfg.task.entry_point)
+    env_class = registry.task_class(cfg.task.name, cfg.task.entry_point)
     return env_class(cfg, num_envs=num_envs)
 
 
@@ -389,19 +396,26 @@ def train(cfg: TrainConfig) -> Path:
 def _train(cfg: TrainConfig, info: DistInfo) -> Path:
     if cfg.init_from and cfg.resume:
         raise UserError("init_from starts a fresh run; a resumed run continues from its own weights")
+    if cfg.resume and not cfg.run_dir:
+        raise UserError("resume=true needs run_dir=<the run to continue>")
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
+    # Only rank 0 writes the run folder, so only it holds the folder's lock.
+    with locked_run_folder(run_dir) if info.is_main else contextlib.nullcontext():
+        return _train_in(run_dir, cfg, info)
+
+
+def _train_in(run_dir: Path, cfg: TrainConfig, info: DistInfo) -> Path:
     if cfg.resume:
-        if not cfg.run_dir:
-            raise UserError("resume=true needs run_dir=<the run to continue>")
         checkpoint = latest_checkpoint(run_dir)
-    elif run_dir.exists() and any(run_dir.glob("model_*.pt")):
+    elif any(run_dir.glob("model_*.pt")):
         raise UserError(
             f"{run_dir} already holds a run; pass resume=true to continue it or pick another run_dir"
         )
-    if info.is_main:  # only rank 0 writes the run folder
-        run_dir.mkdir(parents=True, exist_ok=True)
+    if info.is_main:
         remove_partial_writes(run_dir, RUN_FILES)  # a killed run's unfinished checkpoint or config
-    cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
+    # The folder is the run: what it saves (config.yaml, the log's /config) does not say where it
+    # lay, which would tell whoever is given the folder the trainer's own paths.
+    cfg = dataclasses.replace(cfg, run_dir="")
 
     if info.enabled:
         torch.set_num_threads(distributed.threads_per_rank(info))

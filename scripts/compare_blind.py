@@ -51,7 +51,8 @@ def compare(
     results = {}
     for name, policy in policies.items():
         results[name] = summarise(by_policy[name], settings.types)
-        results[name]["policy"] = str(policy)
+        # Its run folder and file name only: a committed report must not carry the machine's paths.
+        results[name]["policy"] = "/".join(Path(policy).parts[-2:])
         print(name, json.dumps({k: v for k, v in results[name].items() if k != "walks"}))
     return results
 

@@ -5,12 +5,13 @@ from __future__ import annotations
 import pytest
 import torch
 from conftest import small_config
+from test_fb_cpr import WALK
 
 from legged_rl import registry
 from legged_rl.config import REPO_ROOT
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.motion.data import motion_data_dir
+from legged_rl.motion.data import MOTION_DIR_ENV, motion_data_dir
 from legged_rl.train import make_env
 
 
@@ -42,12 +43,20 @@ def _term_size(name: str, env: LeggedEnv) -> int:
 
 
 def _config_or_skip(task: str):
-    """The task's small config; skipped where it tracks a clip of the motion data folder and that
-    folder is absent (a fresh clone without ../shared/data/motions)."""
+    """The task's small config. A task regularised by expert clips runs on a clip the repository
+    ships, so the smoke test is the same with or without the motion data folder; one that tracks a
+    clip found neither in the repository nor in that folder is skipped (a fresh clone without
+    ../shared/data/motions)."""
     cfg = small_config(f"task={task}")
+    if getattr(cfg.task, "expert_clips", None):
+        cfg = small_config(f"task={task}", f"task.expert_clips=[{WALK}]", "task.heldout_clips=[]")
     clip = getattr(getattr(cfg.task, "motion", None), "clip", None)
-    if clip is not None and motion_data_dir() is None and not (REPO_ROOT / clip).exists():
-        pytest.skip(f"{task} tracks {clip} from the motion data folder, which is absent")
+    data = motion_data_dir()
+    if clip is not None and not any((root / clip).exists() for root in (REPO_ROOT, data) if root is not None):
+        pytest.skip(
+            f"{task} tracks {clip}, in neither the repository nor the motion data folder"
+            f" ({data or 'absent'}); set {MOTION_DIR_ENV} or put ../shared/data/motions beside the repo"
+        )
     return cfg
 
 

@@ -10,9 +10,11 @@ import pytest
 import torch
 
 from legged_rl.algos.fb.prompting import make_prompt, motion_prompt, parse_spec
+from legged_rl.cli import main
 from legged_rl.compose import UserError, compose_config
 from legged_rl.envs.math import rotate_inverse
 from legged_rl.logging.mcap_log import read_scalars
+from legged_rl.motion.data import MOTION_DIR_ENV
 from legged_rl.train import make_env, train
 from tasks.fb.expert import ClipRows, ExpertMotions, expand_clips
 from tasks.tracking.tracking import RobotReference
@@ -114,6 +116,36 @@ def test_expand_clips_globs_and_holds_out():
     assert [p.stem for p in kept] == ["deepmimic_walk"]
     with pytest.raises(UserError, match="match no file"):
         expand_clips(["assets/motions/g1/nothing_*.npz"])
+    with pytest.raises(UserError, match="held-out clips assets/motions/g1/deepmimic_walkk.npz match no file"):
+        expand_clips(["assets/motions/g1/*.npz"], exclude=["assets/motions/g1/deepmimic_walkk.npz"])
+
+
+# ----- a fresh clone: no G1 Moves clips in the motion data folder -----
+def test_clips_matching_nothing_are_one_line_naming_them_where_it_looked_and_where_they_come_from(
+    tmp_path, monkeypatch
+):
+    patterns = ["g1/g1_moves/dance/*.csv", WALK, "g1/g1_moves/karate/*.csv"]
+    for data, where in [(tmp_path, f"motion data folder {tmp_path}"), (tmp_path / "typo", "does not exist")]:
+        monkeypatch.setenv(MOTION_DIR_ENV, str(data))
+        with pytest.raises(UserError) as err:
+            expand_clips(patterns, setting="task.expert_clips")
+        message = str(err.value)
+        assert "\n" not in message and where in message
+        assert message.startswith("task.expert_clips g1/g1_moves/dance/*.csv, g1/g1_moves/karate/*.csv match")
+        assert "G1 Moves" in message and "../shared/data/motions" in message and MOTION_DIR_ENV in message
+
+
+def test_train_without_the_g1_moves_clips_says_in_one_line_what_is_missing(tmp_path, monkeypatch, capsys):
+    """`legged-rl train task=fbcpr_g1` as a fresh clone runs it: an empty motion data folder."""
+    (tmp_path / "motions").mkdir()
+    monkeypatch.setenv(MOTION_DIR_ENV, str(tmp_path / "motions"))
+    run_dir = tmp_path / "run"
+    code = main(["train", "task=fbcpr_g1", "num_envs=4", "max_iterations=1", f"run_dir={run_dir}"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith("legged-rl train: error: task.expert_clips g1/g1_moves/dance/*.csv")
+    assert f"motion data folder {tmp_path / 'motions'}" in err and MOTION_DIR_ENV in err
+    assert not run_dir.exists(), "a run that never started leaves no run folder"
 
 
 def test_parse_spec_kinds():

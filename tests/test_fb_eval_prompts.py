@@ -17,9 +17,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from test_fb_cpr import g1_config
 from test_fb_export import Z_DIM, _write_run
 
-from legged_rl.compose import UserError, compose_config
+from legged_rl.compose import UserError
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.policy import Policy
@@ -276,8 +277,9 @@ def test_tracking_errors_vanish_on_the_robots_own_trajectory_and_match_hand_comp
 # ----- hand_height -----
 @pytest.fixture(scope="module")
 def g1():
-    """(env, contract) of task fbcpr_g1, the contract as the FB export builds it."""
-    cfg = compose_config(["task=fbcpr_g1", "num_envs=1"])
+    """(env, contract) of task fbcpr_g1, the contract as the FB export builds it. On the walk the
+    repository ships: the hand sites need no G1 Moves clips (which a fresh clone lacks)."""
+    cfg = g1_config("num_envs=1")
     env = make_env(cfg, num_envs=1)
     env.add_noise = False
     return env, fb_contract(cfg, env, "policy_backward.onnx", {})

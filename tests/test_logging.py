@@ -17,9 +17,9 @@ from mcap.reader import make_reader
 from rsl_rl.utils.utils import resolve_class
 
 from legged_rl.logging import plot
+from legged_rl.logging.code_version import git_state
 from legged_rl.logging.mcap_log import (
     McapLog,
-    git_state,
     read_scalars,
     read_topic,
     to_jsonable,
@@ -197,9 +197,7 @@ def test_log_writer_via_rsl_rl_construction(tmp_path: Path) -> None:
     assert config["train_cfg"] == train_cfg
     assert config["env_cfg"]["num_envs"] == 4
     assert (config["git_revision"], config["git_dirty"]) == git_state()
-    assert read_topic(path, "/checkpoints") == [
-        {"path": str(tmp_path / "run" / "model_1.pt"), "iteration": 1}
-    ]
+    assert read_topic(path, "/checkpoints") == [{"path": "model_1.pt", "iteration": 1}]
 
 
 def test_git_state_outside_a_repo(tmp_path: Path) -> None:
@@ -227,12 +225,13 @@ def test_git_state_reports_revision_and_dirty(tmp_path: Path, monkeypatch: pytes
     (tmp_path / "a.txt").write_text("2")
     assert git_state(tmp_path) == (sha, True)
 
-    monkeypatch.chdir(tmp_path)  # default: the repo containing the working dir
+    monkeypatch.chdir(tmp_path)  # a run started in another repo records the code's checkout, not the cwd's
     writer = McapLogWriter(tmp_path / "logs")
     writer.store_config({}, {})
     writer.stop()
     (config,) = read_topic(tmp_path / "logs" / "train.mcap", "/config")
-    assert (config["git_revision"], config["git_dirty"]) == (sha, True)
+    assert config["git_revision"] != sha
+    assert (config["git_revision"], config["git_dirty"]) == git_state()
 
 
 def _write_run(run: Path) -> Path:

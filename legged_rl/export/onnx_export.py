@@ -155,8 +155,7 @@ def load_actor(cfg: TrainConfig, checkpoint: Path, env: LeggedEnv) -> MLPModel:
 def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None = None) -> Path:
     """Write `<run_dir>/policy.onnx` (or `out`) and check it against torch; returns the path."""
     cfg = load_run_config(run_dir)
-    if out is not None:  # `--out somewhere/new/policy.onnx` makes its folder
-        Path(out).parent.mkdir(parents=True, exist_ok=True)
+    check_writable(Path(out) if out is not None else run_dir / "policy.onnx")
     exporter = get_algorithm(cfg.algo.name).run_exporter()
     if exporter is not None:  # an algorithm with an export of its own (FB)
         if checkpoint is not None:
@@ -169,6 +168,20 @@ def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None =
     out = out or run_dir / "policy.onnx"
     export_policy(actor, contract, out)
     return out
+
+
+def check_writable(out: Path) -> None:
+    """Refuse, before the export's work, an output that cannot be written: a folder where the file
+    goes, or a folder that takes no new file (read-only, full). `--out new/dir/policy.onnx` makes
+    its folder."""
+    if out.is_dir():
+        raise UserError(f"{out} is a folder; give the .onnx file's path")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        partial_path(out).touch()
+        partial_path(out).unlink()
+    except OSError as err:
+        raise UserError(f"cannot write {out}: {err.strerror}") from None
 
 
 def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
@@ -192,6 +205,17 @@ def stage_onnx(
     file: `out`'s partial path, for the caller to rename onto `out` (a failed export replaces
     nothing)."""
     tmp = partial_path(out)
+    try:
+        _export_checked(graph, inputs, outputs, out, tmp, metadata)
+    except BaseException:  # a full disk, a failed check, Ctrl-C: no partial file left behind
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp
+
+
+def _export_checked(
+    graph: torch.nn.Module, inputs: dict[str, int], outputs: list[str], out: Path, tmp: Path, metadata
+) -> None:
     batch = torch.export.Dim("batch")
     with warnings.catch_warnings():
         # torch 2.13's exporter warns about its own internal pytree API; nothing for users to act on,
@@ -212,15 +236,34 @@ def stage_onnx(
             verbose=False,
         )
     model = onnx.load(str(tmp))
+    strip_stack_traces(model)
     if metadata:
         onnx.helper.set_model_props(model, metadata)
     onnx.checker.check_model(model)
     onnx.save(model, str(tmp))
     error = parity_error(graph, tmp, inputs)
     if error >= PARITY_TOLERANCE:
-        tmp.unlink()
         raise RuntimeError(f"ONNX {out.name} differs from torch by {error:.2e} (>= {PARITY_TOLERANCE})")
-    return tmp
+
+
+STACK_TRACE_KEY = "pkg.torch.onnx.stack_trace"
+"""Per-node metadata torch's exporter writes: the Python stack of the op, naming the exporting
+machine's absolute paths (its venv, its home). A shared policy file should not carry them."""
+
+
+def strip_stack_traces(model: onnx.ModelProto) -> None:
+    """Remove the exporter's stack traces from every node (functions' and subgraphs' too), in place;
+    the computation is untouched."""
+    graphs = [model.graph, *model.functions]
+    while graphs:
+        graph = graphs.pop()
+        for node in graph.node:
+            kept = [p for p in node.metadata_props if p.key != STACK_TRACE_KEY]
+            del node.metadata_props[:]
+            node.metadata_props.extend(kept)
+            for attribute in node.attribute:  # If/Loop/Scan bodies
+                graphs.extend([attribute.g] if attribute.HasField("g") else [])
+                graphs.extend(attribute.graphs)
 
 
 def parity_error(

@@ -12,7 +12,6 @@ import json
 import math
 import os
 import struct
-import subprocess
 import time
 from collections import defaultdict
 from collections.abc import Iterator, Mapping
@@ -21,7 +20,7 @@ from pathlib import Path, PurePath
 from types import TracebackType
 from typing import Any, BinaryIO
 
-from mcap.exceptions import EndOfFile
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import NonSeekingReader
 from mcap.writer import MCAP0_MAGIC, Writer
 
@@ -75,6 +74,10 @@ def to_jsonable(obj: Any, _stack: frozenset[int] = frozenset()) -> Any:
 def _encode(message: Mapping[str, Any]) -> bytes:
     # allow_nan=False guarantees strictly valid JSON; to_jsonable already removed non-finite floats.
     return json.dumps(to_jsonable(message), allow_nan=False, separators=(",", ":")).encode()
+
+
+class LogError(ValueError):
+    """A log file that is not an MCAP log this module wrote (or one damaged past reading)."""
 
 
 class McapLog:
@@ -207,9 +210,11 @@ def _iter_json(path: str | os.PathLike[str], topics: list[str] | None = None) ->
             for _, channel, message in NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False):
                 if channel.message_encoding == MESSAGE_ENCODING:
                     yield channel.topic, json.loads(message.data)
-        except (EndOfFile, struct.error):
+        except (EndOfFile, struct.error) as err:
             if finished:
-                raise
+                raise LogError(f"{path}: a damaged MCAP log ({type(err).__name__})") from None
+        except (McapError, ValueError) as err:  # not MCAP at all, or a message that is not JSON
+            raise LogError(f"{path}: not a readable MCAP log ({str(err).splitlines()[0]})") from None
 
 
 def _ends_with_magic(f: BinaryIO) -> bool:
@@ -250,26 +255,6 @@ def read_scalars(path: str | os.PathLike[str]) -> dict[str, list[tuple[int, floa
 def read_topic(path: str | os.PathLike[str], topic: str) -> list[dict[str, Any]]:
     """All JSON messages on ``topic`` in write order (empty if the topic was never written)."""
     return [message for _, message in _iter_json(path, [topic])]
-
-
-def _git(args: list[str], cwd: Path) -> str:
-    # GIT_OPTIONAL_LOCKS=0: `git status` must not take index.lock while others use the repo.
-    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
-    result = subprocess.run(
-        ["git", *args], cwd=cwd, env=env, capture_output=True, text=True, check=True, timeout=10
-    )
-    return result.stdout.strip()
-
-
-def git_state(cwd: str | os.PathLike[str] | None = None) -> tuple[str, bool]:
-    """``(HEAD sha, tracked files modified)`` of the repo holding ``cwd``; ``("unknown", False)`` if none."""
-    where = Path.cwd() if cwd is None else Path(cwd)
-    try:
-        revision = _git(["rev-parse", "HEAD"], where)
-        dirty = bool(_git(["status", "--porcelain", "--untracked-files=no"], where))
-    except (OSError, subprocess.SubprocessError):  # no git binary, not a repo, or no commit yet
-        return "unknown", False
-    return revision, dirty
 
 
 def run_segments(run_dir: str | os.PathLike[str]) -> list[Path]:

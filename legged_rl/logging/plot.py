@@ -75,8 +75,12 @@ def plot_runs(
     per_run = {label: load_run_curves(path) for label, path in runs.items()}
     colors = {label: f"C{i % 10}" for i, label in enumerate(runs)}  # a run keeps its colour on every axis
     available = list(dict.fromkeys(tag for curves in per_run.values() for tag in curves))
+    if not available:
+        raise ValueError(f"no scalar curves to plot in {', '.join(str(p) for p in runs.values())}")
     selected = _select_tags(available, tags)
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out} is a file; plots go into a folder")
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for group, group_tags in _group_tags(selected).items():

@@ -9,7 +9,8 @@ from typing import Any
 
 from rsl_rl.utils import LogWriter
 
-from legged_rl.logging.mcap_log import McapLog, git_state, next_segment, to_jsonable
+from legged_rl.logging.code_version import git_state
+from legged_rl.logging.mcap_log import McapLog, next_segment, to_jsonable
 
 
 class McapLogWriter(LogWriter):
@@ -50,8 +51,12 @@ class McapLogWriter(LogWriter):
         self.log.flush()
 
     def save_model(self, model_path: str, it: int) -> None:
-        # Checkpoints live on disk already; recording where makes them findable from the log.
-        self.log.record("/checkpoints", {"path": str(model_path), "iteration": int(it)})
+        # Checkpoints live on disk already; recording where makes them findable from the log. Relative
+        # to the run folder: the log travels with the folder, the machine's own paths should not.
+        path = Path(model_path)
+        if path.is_absolute() == self.log_dir.is_absolute() and path.is_relative_to(self.log_dir):
+            path = path.relative_to(self.log_dir)
+        self.log.record("/checkpoints", {"path": str(path), "iteration": int(it)})
 
     def stop(self) -> None:
         self.log.close()

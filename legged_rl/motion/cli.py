@@ -10,7 +10,6 @@ Bad input raises `MotionError`, which the top-level command prints as one line w
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -177,9 +176,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
     for line in format_report(report, clip):
         print(line)
     if args.json:
-        from legged_rl.motion.clip import atomic_write_text
+        from legged_rl.atomic import atomic_write_json
 
-        atomic_write_text(Path(args.json), json.dumps(report, indent=2))
+        if Path(args.json).is_dir():
+            raise MotionError(f"--json {args.json} is a folder; give the report file's path")
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(Path(args.json), report)
         print(f"report: {args.json}")
     return 0 if report["passed"] else EXIT_FAILED_CHECK
 

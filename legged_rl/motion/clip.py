@@ -322,11 +322,3 @@ def from_joint_trajectory(
 def with_header(clip: MotionClip, **updates: Any) -> MotionClip:
     """The same clip with header entries added or replaced."""
     return replace(clip, header={**clip.header, **updates})
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write `text` to `path` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)

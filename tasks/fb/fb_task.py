@@ -207,7 +207,7 @@ class FBTask(LeggedEnv):
         name: loaded once, for the clip starts and FB-CPR's expert rows alike."""
         if not hasattr(self, "_expert_references"):
             task = self.task_cfg
-            paths = expand_clips(task.expert_clips, task.heldout_clips)
+            paths = expand_clips(task.expert_clips, task.heldout_clips, "task.expert_clips")
             self._expert_references = [(path.stem, RobotReference.load(self, str(path))) for path in paths]
         return self._expert_references
 

@@ -25,11 +25,12 @@ from legged_rl.algorithms import get_algorithm
 from legged_rl.algos.fb.agent import FBAgent, RolloutZ
 from legged_rl.algos.fb.replay import ReplayBuffer
 from legged_rl.algos.fb.runner import BUFFER_FILE, POLICY_GROUP, build_agent, true_next_states
+from legged_rl.atomic import atomic_write_text
 from legged_rl.checkpoint import load_checkpoint
 from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig, without_clip_starts
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.train import atomic_write_text, latest_checkpoint, load_run_config, make_env
+from legged_rl.train import latest_checkpoint, load_run_config, make_env
 
 PROMPTS_DIR = "prompts"
 DEFAULT_SAMPLES = 100_000
