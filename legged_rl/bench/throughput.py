@@ -37,6 +37,7 @@ import torch
 from mjbatch import Batch
 from mujoco import rollout
 
+from legged_rl.atomic import atomic_write_json
 from legged_rl.compose import UserError, compose_config, one_line
 from legged_rl.config import TrainConfig
 from legged_rl.envs.legged_env import LeggedEnv
@@ -464,9 +465,7 @@ def format_table(report: dict) -> str:
 def write_json(report: dict, path: Path) -> None:
     """Atomically: a bench cut off while writing leaves the previous file, not half of a new one."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    atomic_write_json(path, report)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import Any
 
+from legged_rl.atomic import atomic_write_text
 from legged_rl.motion.clip import MotionError
 
 
@@ -83,12 +83,7 @@ def parse_config(items: list[str]) -> Any:
 def write_json(path: Path, obj: Any) -> None:
     """Write JSON atomically (a temp file beside it, then a rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
 def format_report(report: dict[str, Any]) -> str:

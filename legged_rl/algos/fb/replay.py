@@ -10,11 +10,12 @@ each transition (the auxiliary regularisers an FB agent's shaping critic learns 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from legged_rl.atomic import atomic_output
 
 FIELDS = ("obs", "action", "next_obs", "terminated")
 
@@ -101,9 +102,8 @@ class ReplayBuffer:
         path = Path(path)
         state = {"capacity": self.capacity, "ptr": self.ptr, "size": self.size, "tag": tag}
         state["storage"] = {k: t[: self.size].clone() for k, t in self.storage.items()}
-        tmp = path.with_name(f".{path.name}.tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, path)
+        with atomic_output(path) as tmp:
+            torch.save(state, tmp)
         return path.stat().st_size
 
     @classmethod
