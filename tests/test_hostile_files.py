@@ -234,7 +234,11 @@ def test_the_lock_is_held_for_the_block_and_released_after(tmp_path: Path) -> No
         pass
     with locked_run_folder(run):  # released: the next run takes it
         (run / "config.yaml").write_text("x")
-    assert run.is_dir()
+    assert sorted(p.name for p in run.iterdir()) == ["config.yaml"]  # and the lock file is gone
+    (run / LOCK_FILE).write_text("12345\n")  # a killed holder's file: the next run takes it over
+    with locked_run_folder(run):
+        assert (run / LOCK_FILE).read_text() == f"{os.getpid()}\n"
+    assert not (run / LOCK_FILE).exists()
 
 
 def test_a_run_that_fails_before_starting_leaves_no_folder(tmp_path: Path) -> None:

@@ -158,6 +158,7 @@ def test_a_motion_block_with_a_broken_reference_is_refused() -> None:
         }
         | {"body_pos": [[[0.0] * 3]] * 3, "body_quat": [[[1.0, 0, 0, 0]]] * 3},
     }
+    good["reference"]["root_quat"] = [[1.0, 0.0, 0.0, 0.0]] * 3  # each frame's a quaternion (w x y z)
     validate(good)
     good["reference"]["joint_pos"] = good["reference"]["joint_pos"][:2]
     with pytest.raises(ContractError, match="differ in length"):

@@ -186,32 +186,44 @@ class Contract:
         return contract
 
     def validate(self) -> None:
+        """Every field's type, length and value range (docs/contract.md, "Value rules"): a file is
+        data from anyone, so a bad value is one ContractError naming its field, never a traceback,
+        a hang or a NaN in a report."""
         if self.version != CONTRACT_VERSION:
             raise ContractError(
                 f"contract version {self.version}; a Contract is always version {CONTRACT_VERSION} "
                 "(Contract.from_metadata upgrades older files)"
             )
+        for name in ("task", "robot", "default_model", "target_model", "integrator"):
+            _require(isinstance(getattr(self, name), str), name, getattr(self, name), "a string")
+        validate_names("joint_names", self.joint_names)
         n = self.num_actions
-        for name in ("default_joint_pos", "action_scale", "kp", "kd", "torque_limit"):
-            if len(getattr(self, name)) != n:
-                raise ContractError(
-                    f"contract '{name}' has {len(getattr(self, name))} entries for {n} joints"
-                )
-        if self.decimation < 1 or abs(self.decimation * self.sim_dt_s - self.control_dt_s) > 1e-9:
-            raise ContractError("contract control_dt_s is not a whole multiple of sim_dt_s")
-        held = self.held_joints
-        keys = ("names", "target_pos", "kp", "kd", "torque_limit")
-        if not isinstance(held, dict) or set(held) != set(keys) or len({len(held[k]) for k in keys}) != 1:
-            raise ContractError(f"contract 'held_joints' needs equally long lists {keys}")
-        for term in self.observation:
-            if not {"name", "size", "scale", "clip"} <= set(term):
-                raise ContractError(f"observation term {term} lacks name/size/scale/clip")
-        if self.history_length < 1:
-            raise ContractError(f"contract history_length is {self.history_length}; it must be at least 1")
-        for term in self.estimates:
-            if not {"name", "size", "scale"} <= set(term):
-                raise ContractError(f"estimate term {term} lacks name/size/scale")
+        for name, rule in PER_JOINT_RULES.items():
+            validate_numbers(name, getattr(self, name), n, rule)
+        validate_dt(self.control_dt_s, self.sim_dt_s)
+        validate_held_joints(self.held_joints)
+        validate_terms("observation", self.observation, with_clip=True)
+        history = self.history_length
+        _require(
+            is_int(history) and 1 <= history <= MAX_HISTORY_LENGTH,
+            "history_length",
+            history,
+            f"a whole number in [1, {MAX_HISTORY_LENGTH}]",
+        )
+        validate_terms("estimates", self.estimates, with_clip=False)
+        for name in ("init_base_height_m", "min_base_height_m", "max_tilt_rad"):
+            _require(is_number(getattr(self, name)), name, getattr(self, name), "a finite number")
+        _require(
+            is_number(self.gait_period_s) and self.gait_period_s > 0,
+            "gait_period_s",
+            self.gait_period_s,
+            "a finite number > 0",
+        )
+        validate_privileged(self.privileged)
         validate_command(self.command)
+        if self.command_kind == "motion":  # its reference's joints are the policy's, in order
+            width = len(self.command_params["reference"]["joint_pos"][0])
+            _require(width == n, "command.params.reference.joint_pos", f"{width} columns", f"{n} columns")
         if self.held_joints_mode not in (*HELD_JOINTS_MODES, ""):
             raise ContractError(
                 f"contract 'held_joints_mode' is {self.held_joints_mode!r};"
@@ -228,10 +240,129 @@ class Contract:
                 validate_motion_reference(prompt["reference"], len(prompt["z"]), where, self)
 
 
+FINITE = (lambda x: True, "finite numbers")
+NON_NEGATIVE = (lambda x: x >= 0, "finite numbers >= 0")
+POSITIVE = (lambda x: x > 0, "finite numbers > 0")
+PER_JOINT_RULES = {
+    "default_joint_pos": FINITE,
+    "action_scale": FINITE,
+    "kp": NON_NEGATIVE,  # a negative gain pushes the joint away from its target
+    "kd": NON_NEGATIVE,
+    "torque_limit": POSITIVE,  # the actuator's force range is [-limit, limit]
+}
+"""The per-joint lists and what each entry must be."""
+MAX_HISTORY_LENGTH = 1000
+"""The most frames a policy's input may stack: 20 s at 50 Hz, far past any trained history (DreamWaq
+stacks 5). The evaluator keeps history x frame floats and copies them every step, so a crafted
+file must not choose that size freely."""
+MIN_CONTROL_DT_S = 1e-4
+"""The shortest control step (10 kHz, ten times the fastest legged controller): an episode is
+duration / control dt steps, so a tiny one would run for ever."""
+MAX_DECIMATION = 1000
+"""The most physics steps per control step: each control step keeps every substep's torques."""
+MAX_EPISODES = 10_000
+"""The most episodes one evaluation runs (the success protocol runs 10)."""
+MAX_DURATION_S = 3600.0
+"""The longest episode an evaluation runs, simulated seconds (the success protocol's are 20 s)."""
+DT_TOLERANCE_S = 1e-9
+"""How far decimation x sim_dt_s may be from control_dt_s (`Perturbation.physics_substeps`'s too)."""
+
+
+def validate_dt(control_dt_s: object, sim_dt_s: object) -> None:
+    """Both steps finite and positive, the control step a whole number (1..MAX_DECIMATION) of
+    physics steps to float tolerance, and not shorter than MIN_CONTROL_DT_S."""
+    _require(
+        is_number(control_dt_s) and control_dt_s >= MIN_CONTROL_DT_S,
+        "control_dt_s",
+        control_dt_s,
+        f"a finite number >= {MIN_CONTROL_DT_S:g} s",
+    )
+    _require(is_number(sim_dt_s) and sim_dt_s > 0, "sim_dt_s", sim_dt_s, "a finite number > 0 s")
+    ratio = control_dt_s / sim_dt_s  # may overflow to inf, never NaN: both are finite and > 0
+    decimation = round(ratio) if ratio < MAX_DECIMATION + 1 else MAX_DECIMATION + 1
+    if not (
+        1 <= decimation <= MAX_DECIMATION and abs(decimation * sim_dt_s - control_dt_s) <= DT_TOLERANCE_S
+    ):
+        raise ContractError(
+            f"contract control_dt_s {control_dt_s} is not a whole multiple (1 to {MAX_DECIMATION})"
+            f" of sim_dt_s {sim_dt_s}"
+        )
+
+
+def validate_names(where: str, names: object) -> None:
+    """A list of distinct non-empty strings (joint or body names)."""
+    ok = isinstance(names, list) and all(isinstance(x, str) and x for x in names)
+    _require(ok and len(set(names)) == len(names), where, names, "a list of distinct names")
+
+
+def validate_numbers(where: str, values: object, length: int, rule: tuple = FINITE) -> None:
+    """`length` numbers, each passing `rule` (FINITE, NON_NEGATIVE or POSITIVE)."""
+    if not isinstance(values, list) or len(values) != length:
+        count = len(values) if isinstance(values, list) else "no list of"
+        raise ContractError(f"contract '{where}' has {count} entries for {length} joints")
+    test, text = rule
+    bad = [x for x in values if not (is_number(x) and test(x))]
+    if bad:
+        raise ContractError(f"contract '{where}' holds {_short(bad[0])}; its entries must be {text}")
+
+
+def validate_held_joints(held: object) -> None:
+    """{names, target_pos, kp, kd, torque_limit}: equally long, with the policy joints' rules."""
+    keys = ("names", "target_pos", "kp", "kd", "torque_limit")
+    if not (isinstance(held, dict) and set(held) == set(keys) and isinstance(held["names"], list)):
+        raise ContractError(f"contract 'held_joints' needs equally long lists {keys}")
+    validate_names("held_joints.names", held["names"])
+    rules = {"target_pos": FINITE, "kp": NON_NEGATIVE, "kd": NON_NEGATIVE, "torque_limit": POSITIVE}
+    for key, rule in rules.items():
+        validate_numbers(f"held_joints.{key}", held[key], len(held["names"]), rule)
+
+
+def validate_terms(where: str, terms: object, with_clip: bool) -> None:
+    """Observation-style terms {name, size, scale[, clip]}: a name, a whole size >= 1, a finite
+    non-zero scale (the evaluator divides estimates and B's features by it) and a finite clip > 0."""
+    keys = {"name", "size", "scale", "clip"} if with_clip else {"name", "size", "scale"}
+    if not isinstance(terms, list):
+        raise ContractError(f"contract '{where}' is {_short(terms)}; it must be a list of terms")
+    for term in terms:
+        if not (isinstance(term, dict) and keys <= set(term)):
+            raise ContractError(f"{where} term {_short(term)} lacks {'/'.join(sorted(keys))}")
+        ok = isinstance(term["name"], str) and is_int(term["size"]) and term["size"] >= 1
+        ok = ok and is_number(term["scale"]) and term["scale"] != 0
+        if with_clip:
+            ok = ok and is_number(term["clip"]) and term["clip"] > 0
+        if not ok:
+            raise ContractError(
+                f"{where} term {_short(term)}: name a string, size a whole number >= 1, scale a finite"
+                " non-zero number" + (", clip a finite number > 0" if with_clip else "")
+            )
+
+
+def validate_privileged(block: object) -> None:
+    """{} or a teacher's {foot_bodies, contact_threshold_n, height_scan_points: [[x, y]...],
+    height_scan_offset_m}."""
+    if block == {}:
+        return
+    keys = ("foot_bodies", "contact_threshold_n", "height_scan_points", "height_scan_offset_m")
+    if not isinstance(block, dict) or set(block) != set(keys):
+        raise ContractError(f"contract 'privileged' is {_short(block)}; it must be {{}} or have {keys}")
+    validate_names("privileged.foot_bodies", block["foot_bodies"])
+    for key in ("contact_threshold_n", "height_scan_offset_m"):
+        _require(is_number(block[key]), f"privileged.{key}", block[key], "a finite number")
+    points = block["height_scan_points"]
+    shape = _matrix_shape(points)
+    _require(
+        points == [] or (shape is not None and shape[1] == 2),
+        "privileged.height_scan_points",
+        points,
+        "a list of [x, y] finite numbers",
+    )
+
+
 def older_defaults(values: dict) -> dict:
     """The v5 fields of a file written before v5, as those exports actually trained: held-joint
     mode and latency were not recorded; a velocity policy reset with the then-fixed noise."""
-    velocity = values.get("command", {}).get("kind") == "velocity"
+    command = values.get("command")
+    velocity = isinstance(command, dict) and command.get("kind") == "velocity"
     return {"reset": dict(OLDER_VELOCITY_RESET) if velocity else {}}
 
 
@@ -268,16 +399,21 @@ def validate_success(block: object, command_kind: str) -> None:
         raise ContractError(
             f"contract 'success' is {block!r}; it must be {{}} or have exactly {SUCCESS_KEYS}"
         )
-    if not (
-        isinstance(block["episodes"], int)
-        and not isinstance(block["episodes"], bool)
-        and block["episodes"] >= 1
-    ):
-        raise ContractError(
-            f"contract 'success.episodes' is {block['episodes']!r}; it must be an integer >= 1"
-        )
-    for key in ("duration_s", "max_lin_vel_rmse_mps", "max_yaw_rate_rmse_radps"):
-        if not (_is_number(block[key]) and block[key] > 0):
+    episodes, duration = block["episodes"], block["duration_s"]
+    _require(
+        is_int(episodes) and 1 <= episodes <= MAX_EPISODES,
+        "success.episodes",
+        episodes,
+        f"an integer in [1, {MAX_EPISODES}]",
+    )
+    _require(
+        is_number(duration) and 0 < duration <= MAX_DURATION_S,
+        "success.duration_s",
+        duration,
+        f"a number in (0, {MAX_DURATION_S:g}] s",
+    )
+    for key in ("max_lin_vel_rmse_mps", "max_yaw_rate_rmse_radps"):
+        if not (is_number(block[key]) and block[key] > 0):
             raise ContractError(f"contract 'success.{key}' is {block[key]!r}; it must be a number > 0")
     ranges = block["command_ranges"]
     if not isinstance(ranges, dict) or set(ranges) != set(VELOCITY_AXES):
@@ -305,14 +441,19 @@ def validate_backward(block: object, command_kind: str) -> None:
         raise ContractError(
             f"contract 'backward' is {block!r}; it must be {{}} or have file, observation (and hand_sites)"
         )
-    if not (isinstance(block["file"], str) and block["file"]):
-        raise ContractError(f"contract 'backward.file' is {block['file']!r}; it must name an ONNX file")
+    name = block["file"]
+    # A name beside the policy, nothing else: a path would let a shared file point the evaluator
+    # at any file on the machine.
+    bare = isinstance(name, str) and name not in ("", ".", "..") and not set(name) & set("/\\\0")
+    if not bare:
+        raise ContractError(
+            f"contract 'backward.file' is {_short(name)}; it must be the bare name of an ONNX file"
+            " beside the policy (no folder, not absolute)"
+        )
     terms = block["observation"]
     if not isinstance(terms, list) or not terms:
         raise ContractError("contract 'backward.observation' must list B's input terms")
-    for term in terms:
-        if not isinstance(term, dict) or not {"name", "size", "scale", "clip"} <= set(term):
-            raise ContractError(f"backward observation term {term} lacks name/size/scale/clip")
+    validate_terms("backward observation", terms, with_clip=True)
     sites = block.get("hand_sites", [])
     validate_hand_sites(sites)
     for term in terms:
@@ -334,7 +475,7 @@ def validate_hand_sites(sites: object) -> None:
         ok = isinstance(site, dict) and set(site) == set(HAND_SITE_KEYS)
         ok = ok and all(isinstance(site[k], str) and site[k] for k in ("name", "body"))
         ok = ok and isinstance(site["offset"], list) and len(site["offset"]) == 3
-        if not ok or not all(map(_is_number, site["offset"])):
+        if not ok or not all(map(is_number, site["offset"])):
             raise ContractError(
                 f"contract hand site {site!r} must be {{name: str, body: str, offset: [x, y, z]}}"
             )
@@ -373,7 +514,7 @@ def validate_prompts(prompts: object, command_kind: str, backward: dict) -> None
             reward = prompt["reward"]
             ok = isinstance(reward, dict) and set(reward) == {"function", "params"}
             ok = ok and isinstance(reward["function"], str) and isinstance(reward["params"], dict)
-            if not ok or not all(map(_is_number, reward["params"].values())):
+            if not ok or not all(map(is_number, reward["params"].values())):
                 raise ContractError(f"{where}: reward must be {{function: str, params: {{name: number}}}}")
     if len(lengths) > 1:
         raise ContractError(f"contract prompts' z's differ in length: {sorted(lengths)}")
@@ -383,7 +524,7 @@ def validate_prompt_z(kind: str, z: object, where: str) -> int:
     """A prompt's z width d: a non-empty list of finite numbers, or for a motion prompt a non-empty
     list of such rows of one length (the z of each control step)."""
     if kind != "motion":
-        if not (isinstance(z, list) and z and all(map(_is_number, z))):
+        if not (isinstance(z, list) and z and all(map(is_number, z))):
             raise ContractError(f"{where}: z must be a non-empty list of finite numbers")
         return len(z)
     shape = _matrix_shape(z)
@@ -406,7 +547,7 @@ def validate_motion_reference(
     if not isinstance(reference, dict) or set(reference) != set(MOTION_REFERENCE_KEYS):
         raise ContractError(f"{where}: reference must have exactly {', '.join(MOTION_REFERENCE_KEYS)}")
     fps = reference["fps"]
-    if not (_is_number(fps) and fps > 0):
+    if not (is_number(fps) and fps > 0):
         raise ContractError(f"{where}: reference.fps is {fps!r}; it must be a number > 0")
     if contract is not None and abs(fps * contract.control_dt_s - 1.0) > 1e-6:
         raise ContractError(
@@ -429,7 +570,7 @@ def _matrix_shape(x: object) -> tuple[int, int] | None:
     """(rows, cols) of a non-empty list of equally long non-empty lists of finite numbers, else None."""
     if not (isinstance(x, list) and x and all(isinstance(row, list) and row for row in x)):
         return None
-    if len({len(row) for row in x}) != 1 or not all(_is_number(v) for row in x for v in row):
+    if len({len(row) for row in x}) != 1 or not all(is_number(v) for row in x for v in row):
         return None
     return len(x), len(x[0])
 
@@ -445,7 +586,7 @@ def validate_reset(block: object) -> None:
             f"contract 'reset.base_yaw_rad' is {block['base_yaw_rad']!r}; it must be [lo, hi]"
         )
     for key in ("joint_pos_noise_rad", "base_vel_noise"):
-        if not (_is_number(block[key]) and block[key] >= 0):
+        if not (is_number(block[key]) and block[key] >= 0):
             raise ContractError(f"contract 'reset.{key}' is {block[key]!r}; it must be a number >= 0")
 
 
@@ -465,12 +606,29 @@ def validate_latency(steps: object) -> None:
         )
 
 
-def _is_number(x: object) -> bool:
+def is_number(x: object) -> bool:
+    """A finite int or float (not a bool, not a string, not NaN or infinite)."""
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def is_int(x: object) -> bool:
+    """An int, not a bool (JSON's 1e6 is a float: not a whole number here)."""
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _short(value: object, limit: int = 60) -> str:
+    """`value`'s repr cut to one short line (a crafted value may be megabytes)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _require(ok: bool, name: str, value: object, rule: str) -> None:
+    if not ok:
+        raise ContractError(f"contract '{name}' is {_short(value)}; it must be {rule}")
+
+
 def _is_range(r: object) -> bool:
-    return isinstance(r, list) and len(r) == 2 and all(map(_is_number, r)) and r[0] <= r[1]
+    return isinstance(r, list) and len(r) == 2 and all(map(is_number, r)) and r[0] <= r[1]
 
 
 def validate_command(block: object) -> None:
@@ -491,6 +649,12 @@ def _load(meta: dict[str, str], name: str):
     if key not in meta:
         raise ContractError(f"policy metadata lacks '{key}' (not a legged_rl export?)")
     try:
-        return json.loads(meta[key])
+        return json.loads(meta[key], parse_constant=_no_constant)
     except json.JSONDecodeError as err:
         raise ContractError(f"policy metadata '{key}' is not valid JSON") from err
+    except ValueError as err:  # NaN or Infinity: Python's json reads them, JSON has no such numbers
+        raise ContractError(f"policy metadata '{key}' holds {err}; every number must be finite") from None
+
+
+def _no_constant(name: str):
+    raise ValueError(name)

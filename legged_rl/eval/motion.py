@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from legged_rl.eval.contract import ContractError
+from legged_rl.eval.contract import ContractError, is_number
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
 from legged_rl.terms.observations import rotate_inverse
@@ -44,23 +44,65 @@ MOTION_PARAMS = ("fps", "anchor_body", "body_names", "end_effector_bodies", "anc
 MOTION_PARAMS += ("anchor_gravity_limit", "end_effector_height_limit_m", "clip", "reference")
 
 
+REFERENCE_WIDTHS = {
+    "root_pos": (3,),
+    "root_quat": (4,),
+    "root_lin_vel": (3,),
+    "root_ang_vel": (3,),
+    "joint_pos": (None,),
+    "joint_vel": (None,),
+    "body_pos": (None, 3),
+    "body_quat": (None, 4),
+}
+"""Each reference array's shape after its T frames (None: the joint or tracked-body count)."""
+LIMIT_PARAMS = ("anchor_height_limit_m", "anchor_gravity_limit", "end_effector_height_limit_m")
+
+
 def validate_motion_params(params: dict) -> None:
-    """The `motion` kind's params: every field present, a reference whose arrays agree in length."""
+    """The `motion` kind's params: every field present, fps and the failure limits finite and > 0,
+    tracked bodies by name (anchor first, end effectors among them), and a reference of finite
+    arrays that agree in length (>= 2 frames), joint count and body count."""
     missing = [k for k in MOTION_PARAMS if k not in params]
     if missing:
         raise ContractError(f"motion command params lack {', '.join(missing)}")
+    for key in ("fps", *LIMIT_PARAMS):
+        if not (is_number(params[key]) and params[key] > 0):
+            raise ContractError(f"motion command {key} is {params[key]!r}; it must be a finite number > 0")
+    bodies, ends = params["body_names"], params["end_effector_bodies"]
+    if not (isinstance(bodies, list) and bodies and all(isinstance(b, str) for b in bodies)):
+        raise ContractError("motion command body_names must be a list of body names")
+    if bodies[0] != params["anchor_body"]:
+        raise ContractError("motion command body_names must start with the anchor body")
+    if not (isinstance(ends, list) and all(isinstance(b, str) and b in bodies for b in ends)):
+        raise ContractError("motion command end_effector_bodies must be among body_names")
     ref = params["reference"]
-    absent = [k for k in REFERENCE_FIELDS if k not in ref]
+    absent = [k for k in REFERENCE_FIELDS if k not in ref] if isinstance(ref, dict) else REFERENCE_FIELDS
     if absent:
         raise ContractError(f"motion command reference lacks {', '.join(absent)}")
-    lengths = {k: len(ref[k]) for k in REFERENCE_FIELDS}
+    shapes = {k: _finite_shape(ref[k], k) for k in REFERENCE_FIELDS}
+    lengths = {k: shape[0] for k, shape in shapes.items()}
     if len(set(lengths.values())) != 1 or min(lengths.values()) < 2:
         raise ContractError(f"motion command reference arrays differ in length or are too short: {lengths}")
-    bodies = params["body_names"]
-    if not bodies or bodies[0] != params["anchor_body"]:
-        raise ContractError("motion command body_names must start with the anchor body")
-    if np.asarray(ref["body_pos"]).shape[1:] != (len(bodies), 3):
-        raise ContractError("motion command reference body_pos does not match body_names")
+    joints, tracked = shapes["joint_pos"][1], len(bodies)
+    for key, width in REFERENCE_WIDTHS.items():
+        count = tracked if key.startswith("body") else joints
+        expected = tuple(count if w is None else w for w in width)
+        if shapes[key][1:] != expected:
+            raise ContractError(
+                f"motion command reference {key} has shape {shapes[key]}; each frame must be {expected}"
+                f" ({joints} joints, {tracked} tracked bodies)"
+            )
+
+
+def _finite_shape(values: object, key: str) -> tuple[int, ...]:
+    """The shape of a reference array of finite numbers; ContractError for anything else."""
+    try:
+        array = np.asarray(values)
+    except ValueError:  # ragged rows
+        array = None
+    if array is None or array.dtype.kind not in "iuf" or array.ndim < 2 or not np.isfinite(array).all():
+        raise ContractError(f"motion command reference {key} must be T rows of finite numbers")
+    return array.shape
 
 
 def params_with_clip(params: dict, clip_path: str | Path, joint_names: list[str]) -> dict:

@@ -127,6 +127,10 @@ class Policy:
             rows = np.atleast_2d(self.z)
             feed[self.z_input] = rows[min(max(self.step, 0), len(rows) - 1)][None]
         outputs = self.session.run(None, feed)
+        # The observation is finite (a clipped, finite state), so a non-finite output is the file's:
+        # refused, rather than sent to the motors or into the report as NaN.
+        if not all(np.isfinite(out).all() for out in outputs[: 1 + bool(self.contract.estimates)]):
+            raise ContractError(f"{self.path} output a non-finite action or estimate at step {self.step}")
         if self.contract.estimates:
             self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
         return outputs[0][0].astype(np.float64)

@@ -172,7 +172,8 @@ class PromptScorer(Scorer):
         elif self.kind == "motion":
             self.tracking = MotionPromptErrors(prompt["reference"])
         else:
-            self.backward = load_backward(Path(params["backward_path"]), self.terms, len(self.z))
+            self.backward_path = Path(params["backward_path"])
+            self.backward = load_backward(self.backward_path, self.terms, len(self.z))
             self.input_name = self.backward.get_inputs()[0].name
         self.values: list[float] = []
         """This episode's per-step reward (reward prompt) or goal distance (goal prompt)."""
@@ -194,6 +195,8 @@ class PromptScorer(Scorer):
         else:
             obs = eval_obs.build_observation(self.terms, state)
             b = self.backward.run(None, {self.input_name: obs[None]})[0][0].astype(np.float64)
+            if not np.isfinite(b).all():  # a NaN distance would reach the report
+                raise ContractError(f"the backward map {self.backward_path} output a non-finite z")
             self.values.append(float(np.linalg.norm(b - self.z) / math.sqrt(len(self.z))))
 
     def score(self, episode: Episode) -> dict:

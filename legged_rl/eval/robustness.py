@@ -12,7 +12,14 @@ from pathlib import Path
 
 from legged_rl.eval.perturbation import Perturbation, standard_payload_kg
 from legged_rl.eval.robot import Robot
-from legged_rl.eval.sim2sim import load_policy, report_name, write_report
+from legged_rl.eval.sim2sim import (
+    check_out_dir,
+    check_seed,
+    load_policy,
+    make_out_dir,
+    report_name,
+    write_report,
+)
 from legged_rl.eval.success import sim2sim_success
 
 
@@ -32,6 +39,8 @@ def standard_settings(payload_kg: float) -> dict[str, Perturbation]:
 
 def robustness(policy: Path, out_dir: Path, model_path: str | Path | None = None, seed: int = 0) -> dict:
     """Run the success protocol under every standard setting; write and return the robustness report."""
+    check_seed(seed)
+    check_out_dir(out_dir)
     contract = load_policy(Path(policy))[1]
     payload = standard_payload_kg(Robot(contract, model_path).model)
     rows = []
@@ -46,7 +55,7 @@ def robustness(policy: Path, out_dir: Path, model_path: str | Path | None = None
         "criteria": report["verdict"]["criteria"],
         "settings": rows,
     }
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out_dir)
     write_report(summary, out_dir, name="robustness_report.json")
     return summary
 

@@ -7,12 +7,11 @@ built from the contract's params as `Schedule(params, control_dt_s, rng)` and dr
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from legged_rl.eval.contract import ContractError
+from legged_rl.eval.contract import ContractError, is_number
 
 if TYPE_CHECKING:
     from legged_rl.eval.robot import Robot
@@ -68,20 +67,16 @@ def validate_velocity_params(params: dict) -> None:
         raise ContractError(f"velocity command params {what} (expected {', '.join(VELOCITY_PARAMS)})")
     for axis in VELOCITY_AXES:
         r = params[axis]
-        if not (isinstance(r, list) and len(r) == 2 and all(map(_is_number, r)) and r[0] <= r[1]):
+        if not (isinstance(r, list) and len(r) == 2 and all(map(is_number, r)) and r[0] <= r[1]):
             raise ContractError(
                 f"velocity command range '{axis}' is {r!r}; it must be [lo, hi] with lo <= hi"
             )
-    if not (_is_number(params["resample_s"]) and params["resample_s"] > 0):
+    if not (is_number(params["resample_s"]) and params["resample_s"] > 0):
         raise ContractError(f"velocity command resample_s is {params['resample_s']!r}; it must be > 0")
-    if not (_is_number(params["standing_fraction"]) and 0.0 <= params["standing_fraction"] <= 1.0):
+    if not (is_number(params["standing_fraction"]) and 0.0 <= params["standing_fraction"] <= 1.0):
         raise ContractError(
             f"velocity command standing_fraction is {params['standing_fraction']!r}; it must be in [0, 1]"
         )
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def sample_command(params: dict, rng: np.random.Generator) -> np.ndarray:

@@ -36,8 +36,15 @@ class Scorer:
         raise NotImplementedError
 
     def summarise(self, episodes: list[dict]) -> dict:
-        """The report's numbers over this scorer's per-episode dicts: each metric's mean."""
-        return {key: float(np.mean([e[key] for e in episodes])) for key in episodes[0]} if episodes else {}
+        """The report's numbers over this scorer's per-episode dicts: each metric's mean over the
+        episodes that have it (None where none has: a report holds no NaN)."""
+        return {key: mean_of([e[key] for e in episodes]) for key in episodes[0]} if episodes else {}
+
+
+def mean_of(values: list[float | None]) -> float | None:
+    """The mean of the values that are not None; None where all are."""
+    present = [v for v in values if v is not None]
+    return float(np.mean(present)) if present else None
 
 
 class SurvivalScorer(Scorer):
@@ -100,10 +107,10 @@ class EffortScorer(Scorer):
         self.power.append(np.sum(np.abs(tau * robot.substep_joint_vel), axis=1))
 
     def score(self, episode: Episode) -> dict:
-        return {
-            "mean_abs_torque_nm": float(np.mean(np.concatenate(self.torque_abs))),
-            "mean_mech_power_w": float(np.mean(np.concatenate(self.power))),
-        }
+        torque, power = np.concatenate(self.torque_abs), np.concatenate(self.power)
+        if not torque.size:  # the first substep exploded (and was undone): nothing was applied
+            return {"mean_abs_torque_nm": None, "mean_mech_power_w": None}
+        return {"mean_abs_torque_nm": float(np.mean(torque)), "mean_mech_power_w": float(np.mean(power))}
 
 
 class EstimateScorer(Scorer):

@@ -10,7 +10,6 @@ effort and estimate errors. Same seed, same report.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,8 +17,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from legged_rl.atomic import atomic_output, atomic_write_json, partial_path
+from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import Contract, ContractError
+from legged_rl.eval.contract import (
+    MAX_DURATION_S,
+    MAX_EPISODES,
+    Contract,
+    ContractError,
+    is_int,
+    is_number,
+)
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
 from legged_rl.eval.perturbation import Perturbation
@@ -28,6 +36,7 @@ from legged_rl.eval.prompt import GOAL_THRESHOLD, prompt_params, prompt_z
 from legged_rl.eval.robot import Robot, contract_model
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
 from legged_rl.eval.scorers import EffortScorer, EstimateScorer, SurvivalScorer, estimate_errors
+from legged_rl.eval.video import video_partial
 from legged_rl.logging.mcap_log import McapLog
 from legged_rl.sim.model import PACKAGE_SCHEME, REPO_ROOT, ModelError
 from legged_rl.terrain import TerrainGrid
@@ -137,6 +146,66 @@ class EvalSettings:
     perturbation: Perturbation = field(default_factory=Perturbation)
     """What is changed about the robot (physics step, friction, payload, gains, latency)."""
 
+    def __post_init__(self) -> None:
+        """Refuse, in one line and before any work, what would crash the run or put a NaN in its
+        report (no episodes: a mean over nothing)."""
+        check_seed(self.seed)
+        if not (is_int(self.episodes) and 1 <= self.episodes <= MAX_EPISODES):
+            raise UserError(
+                f"episodes is {self.episodes!r}; it must be a whole number in [1, {MAX_EPISODES}]"
+            )
+        check_duration(self.duration_s)
+        if not (is_int(self.video_fps) and 1 <= self.video_fps <= 1000):
+            raise UserError(f"video fps is {self.video_fps!r}; it must be a whole number in [1, 1000]")
+        if not (is_number(self.goal_threshold) and self.goal_threshold > 0):
+            raise UserError(f"goal threshold is {self.goal_threshold!r}; it must be a finite number > 0")
+        for name, value in self.perturbation.as_dict().items():  # a report holds them
+            if value is not None and not is_number(value):
+                raise UserError(f"perturbation {name} is {value!r}; it must be a finite number")
+
+
+def check_seed(seed: object) -> None:
+    """A seed numpy takes: a whole number >= 0 (its SeedSequence refuses negatives)."""
+    if not (is_int(seed) and seed >= 0):
+        raise UserError(f"seed is {seed!r}; it must be a whole number >= 0")
+
+
+def check_duration(duration_s: object, what: str = "duration") -> None:
+    if not (is_number(duration_s) and 0 < duration_s <= MAX_DURATION_S):
+        raise UserError(f"{what} is {duration_s!r} s; it must be a number in (0, {MAX_DURATION_S:g}] s")
+
+
+REPORT, ROLLOUT, VIDEO = "report.json", "rollout.mcap", "video.mp4"
+OUTPUTS = (REPORT, ROLLOUT, VIDEO)
+"""The files `evaluate` writes into its folder: the only ones it ever replaces or removes there."""
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """An output folder that is one, or can be made: a one-line UserError where it, or the nearest
+    part of its path that exists, is a file."""
+    existing = next(p for p in (out_dir, *out_dir.parents) if p.exists())
+    if not existing.is_dir():
+        raise UserError(f"output folder {out_dir}: {existing} exists and is not a folder")
+
+
+def make_out_dir(out_dir: Path) -> None:
+    check_out_dir(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:  # e.g. no permission
+        raise UserError(f"cannot create output folder {out_dir}: {err.strerror}") from None
+
+
+def remove_stale_outputs(out_dir: Path, written: set[str]) -> None:
+    """Remove the outputs of an earlier evaluation in `out_dir` that this one did not write (an old
+    video beside a report saying there is none), and partial files a killed run left; nothing else
+    in the folder is the evaluator's to touch."""
+    for name in OUTPUTS:
+        if name not in written:
+            (out_dir / name).unlink(missing_ok=True)
+        partial_path(out_dir / name).unlink(missing_ok=True)
+    video_partial(out_dir / VIDEO).unlink(missing_ok=True)
+
 
 def evaluate(
     policy_path: Path,
@@ -146,8 +215,11 @@ def evaluate(
 ) -> dict:
     """Run seeded episodes, write report.json + rollout.mcap (+ video.mp4), return the report.
     Without `model_path` a velocity policy runs on its training model and a tracker on the robot's
-    sim2sim target (Menagerie's full-mesh G1) where its contract names one."""
+    sim2sim target (Menagerie's full-mesh G1) where its contract names one. Bad settings, contract
+    or `out_dir` are refused before anything is written; a failed run leaves no partial file."""
     settings = settings or EvalSettings()
+    out_dir = Path(out_dir)
+    check_out_dir(out_dir)
     if model_path is None:
         contract = load_policy(Path(policy_path))[1]
         if contract.command_kind == "motion" and contract.target_model:
@@ -165,29 +237,39 @@ def evaluate(
         sim.policy.z = prompt_z(params)
     kind.validate(params)
     schedule = kind.schedule(params, c.control_dt_s, np.random.default_rng(settings.seed))
+    max_steps = schedule.episode_steps(int(round(settings.duration_s / c.control_dt_s)))
+    if max_steps < 1:  # an episode of no steps has no metrics (NaN means)
+        raise UserError(
+            f"duration {settings.duration_s} s is shorter than one control step ({c.control_dt_s} s)"
+        )
     scorers = [SurvivalScorer(), kind.scorer(params), EffortScorer(), EstimateScorer()]
-    out_dir.mkdir(parents=True, exist_ok=True)
-    mcap_path = out_dir / "rollout.mcap"
+    make_out_dir(out_dir)
+    mcap_path = out_dir / ROLLOUT
     video = None
     if settings.video and isinstance(schedule, MotionSchedule):  # the robot beside its reference
         ghost = lambda: schedule.reference_qpos(sim.robot)  # noqa: E731
-        video = VideoRecorder(sim.robot, out_dir / "video.mp4", 30, 640, 480, ghost=ghost)
+        video = VideoRecorder(sim.robot, out_dir / VIDEO, 30, 640, 480, ghost=ghost)
     elif settings.video:
-        video = VideoRecorder(sim.robot, out_dir / "video.mp4", settings.video_fps, 640, 480)
-    with McapLog(_tmp(mcap_path)) as log:
-        episodes = rollout(
-            sim.policy,
-            sim.robot,
-            schedule,
-            scorers,
-            episodes=settings.episodes,
-            seed=settings.seed,
-            max_steps=schedule.episode_steps(int(round(settings.duration_s / c.control_dt_s))),
-            log=log,
-            video=video,
-        )
-    os.replace(_tmp(mcap_path), mcap_path)
+        video = VideoRecorder(sim.robot, out_dir / VIDEO, settings.video_fps, 640, 480)
+    try:
+        with atomic_output(mcap_path) as tmp, McapLog(tmp) as log:
+            episodes = rollout(
+                sim.policy,
+                sim.robot,
+                schedule,
+                scorers,
+                episodes=settings.episodes,
+                seed=settings.seed,
+                max_steps=max_steps,
+                log=log,
+                video=video,
+            )
+    except BaseException:
+        if video is not None:
+            video.abort()  # its partial file goes too
+        raise
     video_path = video.finish() if video is not None else None
+    remove_stale_outputs(out_dir, {REPORT, ROLLOUT, VIDEO} if video_path else {REPORT, ROLLOUT})
     report = {
         "policy": report_name(policy_path, out_dir),
         "model": report_name(sim.robot.model_name, out_dir),
@@ -208,11 +290,10 @@ def evaluate(
     return report
 
 
-def write_report(report: dict, out_dir: Path, name: str = "report.json") -> None:
-    """A JSON report, written atomically."""
-    tmp = _tmp(out_dir / name)
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    os.replace(tmp, out_dir / name)
+def write_report(report: dict, out_dir: Path, name: str = REPORT) -> None:
+    """A JSON report, written atomically as strict JSON: a NaN or infinity raises ValueError and
+    writes nothing (the inputs that would make one are refused before the run)."""
+    atomic_write_json(out_dir / name, report)
 
 
 def report_name(path: str | Path, out_dir: Path) -> str:
@@ -225,10 +306,6 @@ def report_name(path: str | Path, out_dir: Path) -> str:
     if resolved.is_relative_to(REPO_ROOT):
         return resolved.relative_to(REPO_ROOT).as_posix()
     return Path(os.path.relpath(resolved, Path(out_dir).resolve())).as_posix()
-
-
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp")
 
 
 __all__ = [

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from legged_rl.eval.contract import Contract
+from legged_rl.errors import UserError
+from legged_rl.eval.contract import Contract, is_number
 from legged_rl.eval.kinds import require_kind
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.eval.schedules import VELOCITY_AXES
@@ -57,6 +58,15 @@ def criteria_for(contract: Contract) -> SuccessCriteria:
 
 def _ranges(ranges: dict) -> dict[str, list[float]]:
     return {axis: [float(x) for x in ranges[axis]] for axis in VELOCITY_AXES}
+
+
+def check_thresholds(criteria: SuccessCriteria) -> None:
+    """Finite thresholds > 0 (the verdict reports them; a NaN one would pass nothing, silently).
+    The episodes and duration are checked as any evaluation's (`EvalSettings`)."""
+    for name in ("max_lin_vel_rmse_mps", "max_yaw_rate_rmse_radps"):
+        value = getattr(criteria, name)
+        if not (is_number(value) and value > 0):
+            raise UserError(f"success criterion {name} is {value!r}; it must be a finite number > 0")
 
 
 def pooled_rmse(per_episode: list[dict], key: str) -> float:
@@ -108,6 +118,7 @@ def sim2sim_success(
     require_kind(contract.command_kind, "velocity", "the success protocol")
     if criteria is None:
         criteria = criteria_for(contract)
+    check_thresholds(criteria)
     settings = EvalSettings(
         seed=seed,
         episodes=criteria.episodes,

@@ -14,12 +14,22 @@ from pathlib import Path
 
 import numpy as np
 
+from legged_rl.errors import UserError
+from legged_rl.eval.contract import is_int, is_number
 from legged_rl.eval.kinds import require_kind
 from legged_rl.eval.robot import Robot
 from legged_rl.eval.rollout import Episode, Pushes, rollout
 from legged_rl.eval.schedules import HeadingSchedule
 from legged_rl.eval.scorers import EstimateScorer, Scorer, VelocityScorer
-from legged_rl.eval.sim2sim import Sim2Sim, report_name, write_report
+from legged_rl.eval.sim2sim import (
+    Sim2Sim,
+    check_duration,
+    check_out_dir,
+    check_seed,
+    make_out_dir,
+    report_name,
+    write_report,
+)
 from legged_rl.terrain import TerrainConfig, TerrainGrid
 
 
@@ -41,6 +51,36 @@ class TrackSettings:
     """Seconds between base-velocity kicks; 0 turns them off."""
     push_speed_mps: float = 0.5
     """Size of each kick: this planar speed added to the base, in a seeded random direction."""
+
+    def __post_init__(self) -> None:
+        """Refuse in one line what would crash the walk, never end it, or build a huge height field."""
+        check_seed(self.seed)
+        if not (isinstance(self.types, list) and self.types and all(isinstance(t, str) for t in self.types)):
+            raise UserError(f"track types are {self.types!r}; they must be a list of terrain type names")
+        if not (is_int(self.num_tiles) and 1 <= self.num_tiles <= MAX_TILES):
+            raise UserError(
+                f"track num_tiles is {self.num_tiles!r}; it must be a whole number in [1, {MAX_TILES}]"
+            )
+        if not (is_number(self.tile_size_m) and 0 < self.tile_size_m <= MAX_TILE_SIZE_M):
+            raise UserError(
+                f"track tile size is {self.tile_size_m!r} m; it must be in (0, {MAX_TILE_SIZE_M:g}] m"
+            )
+        if not (is_number(self.speed_mps) and self.speed_mps > 0):
+            raise UserError(f"track speed is {self.speed_mps!r} m/s; it must be a finite number > 0")
+        for name in ("heading_gain", "push_interval_s", "push_speed_mps"):
+            if not (is_number(getattr(self, name)) and getattr(self, name) >= 0):
+                raise UserError(f"track {name} is {getattr(self, name)!r}; it must be a finite number >= 0")
+        check_duration(self.time_limit_s, "the walk's time limit (twice the track's length over the speed)")
+
+    @property
+    def time_limit_s(self) -> float:
+        """A walk times out at twice the time the whole track takes at the commanded speed."""
+        return 2.0 * self.num_tiles * self.tile_size_m / self.speed_mps
+
+
+MAX_TILES = 100
+MAX_TILE_SIZE_M = 20.0
+"""Bounds on the track: its height field has (tiles x size / 0.1 m) x (size / 0.1 m) cells."""
 
 
 def physical_difficulty(cfg: TerrainConfig, kind: str, difficulty: float) -> dict[str, float]:
@@ -110,7 +150,7 @@ def walk_track(policy: Path, model: str | Path | None, kind: str, settings: Trac
         scorers,
         episodes=1,
         seed=settings.seed,
-        max_steps=int(round(2.0 * (end_x / settings.speed_mps) / dt)),
+        max_steps=max(1, int(round(2.0 * (end_x / settings.speed_mps) / dt))),  # no walk of 0 steps
         pushes=pushes,
     )
     progress, velocity, estimate = walk.scores
@@ -122,8 +162,9 @@ def evaluate_track(
 ) -> dict:
     """Walk every track type; write track_report.json next to the other reports."""
     settings = settings or TrackSettings()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out_dir)
     walks = [walk_track(policy, model, kind, settings) for kind in settings.types]
+    make_out_dir(out_dir)
     report = {
         "policy": report_name(policy, out_dir),
         "model": report_name(model, out_dir) if model else None,

@@ -157,6 +157,11 @@ def filmed_radius(model: mujoco.MjModel, data: mujoco.MjData, centre: np.ndarray
     return float(reach.max())
 
 
+def video_partial(path: Path) -> Path:
+    """Where the video is encoded before its rename: hidden, and ending in .mp4 for ffmpeg."""
+    return path.with_name(f".{path.stem}.tmp.mp4")
+
+
 class VideoRecorder:
     """MP4 of the first episode where offscreen rendering works; otherwise a note saying why not."""
 
@@ -178,7 +183,7 @@ class VideoRecorder:
         self.frames_written = 0
         self._size = (width, height)
         self._writer = None
-        self._tmp = self.path.with_name(f".{self.path.stem}.tmp.mp4")
+        self._tmp = video_partial(self.path)
         self._measured: deque[np.ndarray] = deque()
         self._velocity_hud = robot.contract.command_kind == "velocity"
         self._limits = self._gauge_limits()
@@ -288,15 +293,21 @@ class VideoRecorder:
         writer.send(None)  # starts ffmpeg
         return writer
 
+    def abort(self) -> None:
+        """The rollout failed: stop the encoder and delete the partial file."""
+        self.note = "the evaluation failed"
+        self.finish()
+
     def finish(self) -> Path | None:
         """Close the file and move it into place; None where there is no video (see `note`)."""
         if self.renderer is not None:
             self.renderer.close()
             self.renderer = None
-        if self._writer is None:
-            return None
+        writer, self._writer = self._writer, None  # closed once, whatever happens
         try:
-            self._writer.close()
+            if writer is None:
+                return None
+            writer.close()
             if self.note == "ok" and self.frames_written:
                 os.replace(self._tmp, self.path)
                 return self.path
