@@ -64,7 +64,7 @@ def test_two_ranks_train_one_model_on_different_envs(tmp_path: Path) -> None:
     assert rank1["writes"] == []
     assert {Path(p).name for p in rank0["writes"]} >= {"config.yaml", "train.mcap"}
     assert [p.name for p in run_segments(run)] == ["train.mcap"]
-    expected = {"config.yaml", "git", "model_0.pt", f"model_{ITERATIONS - 1}.pt", "train.mcap"}
+    expected = {"config.yaml", "model_0.pt", f"model_{ITERATIONS - 1}.pt", "train.mcap"}
     assert {p.name for p in run.iterdir()} == expected
 
 
