@@ -163,7 +163,7 @@ class Contract:
         layout (so the result's `version` is always CONTRACT_VERSION): its velocity fields become
         the `command` block; fields added since take `older_defaults`."""
         version = _load(meta, "version")
-        if not isinstance(version, int) or isinstance(version, bool) or version not in READABLE_VERSIONS:
+        if not is_int(version) or version not in READABLE_VERSIONS:
             raise ContractError(f"contract version {version}; this evaluator reads {READABLE_VERSIONS}")
         values = {}
         for f in fields(cls):
@@ -421,7 +421,7 @@ def validate_success(block: object, command_kind: str) -> None:
             f"contract 'success.command_ranges' is {ranges!r}; it must map {VELOCITY_AXES} to [lo, hi]"
         )
     for axis in VELOCITY_AXES:
-        if not _is_range(ranges[axis]):
+        if not is_range(ranges[axis]):
             raise ContractError(
                 f"contract 'success.command_ranges.{axis}' is {ranges[axis]!r};"
                 " it must be [lo, hi] with lo <= hi"
@@ -581,7 +581,7 @@ def validate_reset(block: object) -> None:
         return
     if not isinstance(block, dict) or set(block) != set(RESET_KEYS):
         raise ContractError(f"contract 'reset' is {block!r}; it must be {{}} or have exactly {RESET_KEYS}")
-    if not _is_range(block["base_yaw_rad"]):
+    if not is_range(block["base_yaw_rad"]):
         raise ContractError(
             f"contract 'reset.base_yaw_rad' is {block['base_yaw_rad']!r}; it must be [lo, hi]"
         )
@@ -594,12 +594,7 @@ def validate_latency(steps: object) -> None:
     """None (not recorded) or [lo, hi] whole control steps with 0 <= lo <= hi."""
     if steps is None:
         return
-    ok = isinstance(steps, list) and len(steps) == 2
-    ok = (
-        ok
-        and all(isinstance(k, int) and not isinstance(k, bool) for k in steps)
-        and 0 <= steps[0] <= steps[1]
-    )
+    ok = isinstance(steps, list) and len(steps) == 2 and all(map(is_int, steps)) and 0 <= steps[0] <= steps[1]
     if not ok:
         raise ContractError(
             f"contract 'action_latency_steps' is {steps!r}; it must be [lo, hi] steps, 0 <= lo <= hi"
@@ -627,7 +622,8 @@ def _require(ok: bool, name: str, value: object, rule: str) -> None:
         raise ContractError(f"contract '{name}' is {_short(value)}; it must be {rule}")
 
 
-def _is_range(r: object) -> bool:
+def is_range(r: object) -> bool:
+    """[lo, hi] of finite numbers with lo <= hi."""
     return isinstance(r, list) and len(r) == 2 and all(map(is_number, r)) and r[0] <= r[1]
 
 

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from legged_rl.eval.contract import ContractError, is_number
+from legged_rl.eval.contract import ContractError, is_number, is_range
 
 if TYPE_CHECKING:
     from legged_rl.eval.robot import Robot
@@ -67,7 +67,7 @@ def validate_velocity_params(params: dict) -> None:
         raise ContractError(f"velocity command params {what} (expected {', '.join(VELOCITY_PARAMS)})")
     for axis in VELOCITY_AXES:
         r = params[axis]
-        if not (isinstance(r, list) and len(r) == 2 and all(map(is_number, r)) and r[0] <= r[1]):
+        if not is_range(r):
             raise ContractError(
                 f"velocity command range '{axis}' is {r!r}; it must be [lo, hi] with lo <= hi"
             )
