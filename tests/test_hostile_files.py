@@ -165,9 +165,15 @@ def test_git_state_runs_no_command_a_folder_configures(
     assert not marker.exists()
 
 
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
 def test_git_state_outside_a_checkout_records_nothing(tmp_path: Path) -> None:
-    (tmp_path / "sub").mkdir()
-    assert git_state(tmp_path / "sub") == ("unknown", False)
+    # A package installed inside someone else's repo (a venv in their project) is not a checkout of
+    # ours: the repo above it is not searched for.
+    identity = ["-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"]
+    for args in (["init", "-q"], ["commit", "-q", "--allow-empty", "-m", "theirs"]):
+        subprocess.run(["git", *identity, *args], cwd=tmp_path, check=True, capture_output=True)
+    (tmp_path / "site-packages").mkdir()
+    assert git_state(tmp_path / "site-packages") == ("unknown", False)
 
 
 def test_code_state_diff_is_opt_in(tmp_path: Path) -> None:
