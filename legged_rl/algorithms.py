@@ -24,13 +24,12 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from legged_rl.compose import UserError
 from legged_rl.config import AlgoConfig
+from legged_rl.errors import UserError
 from legged_rl.registry import resolve_entry_point
 
 if TYPE_CHECKING:
     from legged_rl.config import TrainConfig
-    from legged_rl.envs.legged_env import LeggedEnv
 
 Hook = Callable[..., Any] | str
 """A callable, or the `module:attr` that names one."""
@@ -63,7 +62,7 @@ class PolicyExport:
     """(cfg) -> the network's rsl-rl model config: {"class_name": ..., **kwargs}. The class is built
     as `cls(obs, {role: [policy group]}, role, num_actions, **kwargs)` and must have `as_onnx()`."""
     estimates: bool = False
-    """The graph also outputs the estimator's prediction of `task.estimator_obs` (DreamWaq)."""
+    """The graph also outputs the estimator's prediction of the `estimator_target` group (DreamWaq)."""
 
     def model(self, cfg: TrainConfig) -> dict:
         return resolve(self.model_config)(cfg)
@@ -100,7 +99,8 @@ class Algorithm:
     def prepared(self, cfg: TrainConfig) -> TrainConfig:
         return resolve(self.prepare)(cfg) if self.prepare is not None else cfg
 
-    def make_runner(self, cfg: TrainConfig, env: LeggedEnv, run_dir: Path, progress: bool) -> TrainingRunner:
+    def make_runner(self, cfg: TrainConfig, env: Any, run_dir: Path, progress: bool) -> TrainingRunner:
+        # env: the task's `LeggedEnv` (not imported: this registry sits below the envs)
         return resolve(self.build_runner)(cfg, env, run_dir, progress)
 
     def check_checkpoint(self, checkpoint: Mapping, path: str | Path) -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 from legged_rl.atomic import atomic_output, partial_path
-from legged_rl.compose import UserError, one_line
+from legged_rl.errors import UserError, one_line
 
 
 class UnsafeCheckpointError(UserError):
@@ -54,3 +54,12 @@ def load_checkpoint(path: str | Path) -> dict:
     if not isinstance(loaded, dict):
         raise UserError(f"checkpoint {path} holds a {type(loaded).__name__}, not a dict of state")
     return loaded
+
+
+def saved_env_state(checkpoint: dict) -> dict:
+    """The env state (`LeggedEnv.state_dict`) a checkpoint holds. Checkpoints from before
+    `env_state` kept its parts at top level. Here, not in `train`: every algorithm's runner reads it."""
+    if "env_state" in checkpoint:
+        return checkpoint["env_state"]
+    legacy = {"terrain_levels": "terrain_levels", "command_state": "commands"}
+    return {new: checkpoint[old] for old, new in legacy.items() if old in checkpoint}

@@ -14,13 +14,14 @@ from pathlib import Path
 EXIT_USAGE = 2
 
 # OpenMP's (torch's) idle threads spin after each parallel region by default; on a few cores they
-# take them from mjbatch's physics threads and from each other (tiny-quad PPO measured at 0.17 of
+# take them from mujoco.batch's physics threads and from each other (tiny-quad PPO measured at 0.17 of
 # native env throughput spinning, 0.51 passive: docs/benchmarks.md). Read when torch loads.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    from legged_rl.compose import UserError, check_override_syntax, compose_config, override_flag
+    from legged_rl.compose import check_override_syntax, compose_config, override_flag
+    from legged_rl.errors import UserError
     from legged_rl.train import load_run_config, train
 
     overrides = list(args.overrides)
@@ -48,7 +49,7 @@ def _cmd_export(args: argparse.Namespace) -> None:
 
 
 def _cmd_eval(args: argparse.Namespace) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
     from legged_rl.eval.perturbation import PerturbationError
 
     try:
@@ -117,9 +118,10 @@ def _prompt_line(report: dict) -> str:
         )
     reached = report["time_to_goal_s"]
     when = f"reached in {reached:.2f} s on average" if reached is not None else "never reached"
+    episodes = f"{report['goal_reached']}/{report['episodes']} episodes"
     return (
-        f"goal {name}: z-distance {report['goal_distance_final']:.3f} at the end, min"
-        f" {report['goal_distance_min']:.3f}; {when} ({report['goal_reached']}/{report['episodes']} episodes)"
+        f"goal {name}: z-space distance {report['goal_z_distance_final']:.3f} at the end, min"
+        f" {report['goal_z_distance_min']:.3f}; {when} ({episodes})"
     )
 
 
@@ -134,7 +136,7 @@ PERTURBATION_OPTIONS = {
 
 
 def _perturbation(args: argparse.Namespace):
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
     from legged_rl.eval.perturbation import Perturbation
 
     given = {k: getattr(args, k) for k in PERTURBATION_OPTIONS if getattr(args, k) is not None}
@@ -231,7 +233,7 @@ def _cmd_list(args: argparse.Namespace) -> None:
 
 
 def _cmd_plot(args: argparse.Namespace) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
     from legged_rl.logging.plot import find_run_mcap, plot_runs
 
     runs = dict(_labelled_run(arg) for arg in args.run)
@@ -388,8 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from legged_rl.compose import UserError
-    from legged_rl.eval.contract import ContractError
+    from legged_rl.contract.rules import ContractError
+    from legged_rl.errors import UserError
     from legged_rl.sim.model import ModelError
 
     try:

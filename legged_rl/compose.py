@@ -11,8 +11,9 @@ from omegaconf import BooleanNode, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from legged_rl import registry
+from legged_rl.algorithms import algo_schema
 from legged_rl.config import CONFIG_DIR, TrainConfig, register_configs, task_schema
-from legged_rl.errors import UserError
+from legged_rl.errors import UserError, one_line
 
 
 def check_override_syntax(overrides: Sequence[str]) -> None:
@@ -72,8 +73,6 @@ def typed_config(*configs: DictConfig) -> TrainConfig:
     """`configs` (a composed or saved config, then overrides) merged onto `TrainConfig`, with the task
     typed by its family's schema and the algo by its algorithm's; a wrong type or an unknown key
     raises."""
-    from legged_rl.algorithms import algo_schema  # not at the top: the registry imports UserError from here
-
     given = OmegaConf.merge(*configs)
     # Runs from before per-family schemas were all velocity tasks.
     family = OmegaConf.select(given, "task.family", default="velocity")
@@ -85,18 +84,3 @@ def typed_config(*configs: DictConfig) -> TrainConfig:
     except OmegaConfBaseException as err:  # its message leaves out which key; Hydra's said it
         key, message = getattr(err, "full_key", None), str(err).splitlines()[0]
         raise ValueError(f"{key}: {message}" if key else message) from None
-
-
-_NOISE = ("See https://", "To append", "Config search path", "provider=", "full_key:", "object_type=")
-
-
-def one_line(err: BaseException) -> str:
-    """An error's message and its causes, squeezed onto one line without Hydra's boilerplate."""
-    lines: list[str] = []
-    while err is not None:
-        for line in str(err).splitlines():
-            line = line.strip()
-            if line and not line.startswith(_NOISE) and line not in lines:
-                lines.append(line)
-        err = err.__cause__  # type: ignore[assignment]
-    return "; ".join(lines[:4]) or "invalid input"

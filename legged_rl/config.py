@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -27,7 +27,71 @@ class ObsTerm:
     scale: float = 1.0
     clip: float = 100.0
     noise: float = 0.0
-    """Half-width of uniform noise added to the raw value in training (policy group only)."""
+    """Half-width of uniform noise added to the raw value in training (in a group with `noise` on)."""
+
+
+@dataclass
+class ObsGroup:
+    """One observation group: its terms' values, each `clip(value * scale, -clip, clip)`, side by side.
+
+    The env builds every group of `task.observations` the same way; rsl-rl reads them by name
+    (`policy`, `critic`, ...), the exporter and the evaluator read the `policy` group."""
+
+    terms: list[ObsTerm] = field(default_factory=list)
+    """The group's terms, side by side in this order (any registered term; `policy`: deployable ones)."""
+    noise: bool = False
+    """Add each term's `noise` in training (what a deployed policy reads); off: noise-free values."""
+    history_length: int = 1
+    """Above 1, the env also yields `<name>_history`: the group's last H frames, oldest first,
+    (N, H * width), or (N, H * C, height, width) for a 2-D group (frames stacked as channels); its
+    newest frame is this step's, noise and all. A new episode's history starts filled with its first
+    frame."""
+    shape: list[int] = field(default_factory=list)
+    """Empty: a flat (N, width) group. [C, H, W]: a 2-D group (N, C, H, W), channels first as
+    rsl-rl's CNNModel reads it, each term filling whole channels of H x W cells in order (row by
+    row); the default `height_scan` grid is [1, 17, 11]: 17 points forward (x), 11 to the left (y)."""
+
+    def __post_init__(self) -> None:
+        if self.history_length < 1:
+            raise ValueError(f"an observation group's history_length must be >= 1, not {self.history_length}")
+        if self.shape and (len(self.shape) != 3 or min(self.shape) < 1):
+            raise ValueError(f"an observation group's shape is [C, H, W], positive, not {list(self.shape)}")
+
+
+LEGACY_OBSERVATION_FIELDS = {
+    "policy_obs": "policy",
+    "critic_obs": "critic",
+    "estimator_obs": "estimator_target",
+    "teacher_obs": "teacher",
+    "backward_obs": "backward",
+}
+"""The observation fields of configs before `observations` (saved runs still have them) -> their group."""
+
+
+def migrate_observations(task: Any) -> None:
+    """Move a task config's old observation fields into `task.observations` and clear them:
+    `policy_obs` -> `policy` (noise on), `history_length` -> `policy.history_length`, `critic_obs` ->
+    `critic`, `observation_groups.K` -> `K`, `estimator_obs` -> `estimator_target`, `teacher_obs` ->
+    `teacher`, `backward_obs` -> `backward` (all but `policy` noise-free). An old field given beside
+    the new group (an old-form file over a new-form one) replaces that group's terms, keeping its
+    other settings, as a later config file's value would."""
+    groups = dict(task.observations)
+    moved = {name: getattr(task, key, None) for key, name in LEGACY_OBSERVATION_FIELDS.items()}
+    moved |= task.observation_groups
+    for name, terms in moved.items():
+        if terms:
+            old = groups.get(name, ObsGroup(noise=name == "policy"))
+            groups[name] = replace(old, terms=list(terms))
+    for key in LEGACY_OBSERVATION_FIELDS:
+        if hasattr(task, key):
+            setattr(task, key, [])
+    task.observation_groups = {}
+    if task.history_length != 1:
+        if "policy" not in groups:
+            raise ValueError("task.history_length is the policy group's: the task has no policy group")
+        groups["policy"] = replace(groups["policy"], history_length=task.history_length)
+        task.history_length = 1
+    task.observations = groups
 
 
 @dataclass
@@ -142,34 +206,60 @@ class TaskConfig:
     family: str = MISSING
     """Which family's schema this is (set by the schema): a saved run's config is read with it."""
     episode_length_s: float = 20.0
+    observations: dict[str, ObsGroup] = field(default_factory=dict)
+    """Observation groups by name: `policy` (the actor, what is exported; deployable terms only
+    unless `privileged_policy`), `critic`, and any other a learner reads: `estimator_target`
+    (DreamWaq), `teacher` (distillation), `backward` (FB's B), a discriminator's (AMP: a group with
+    history_length 2 gives (s, s') as `<name>_history`), a 2-D height map (`shape: [C, H, W]`)."""
     policy_obs: list[ObsTerm] = field(default_factory=list)
+    """Old form of `observations.policy` (saved runs): moved there when the config is typed."""
     critic_obs: list[ObsTerm] = field(default_factory=list)
+    """Old form of `observations.critic`: moved there when the config is typed."""
     observation_groups: dict[str, list[ObsTerm]] = field(default_factory=dict)
-    """Further observation groups by name (e.g. a reference-motion group for a discriminator)."""
-    rewards: dict[str, float] = field(default_factory=dict)
-    """Reward term name -> weight; the per-step reward is the weighted sum times the control dt.
-    Terms with weight 0 are not computed."""
+    """Old form of further `observations` groups (noise-free): moved there when the config is typed."""
+    rewards: dict[str, Any] = field(default_factory=dict)
+    """Registered reward terms (`legged_rl.terms.registry`; any task may name any of them), each
+    `name: weight` or `name: {weight: W, params: {...}}`; the per-step reward is the weighted sum
+    times the control dt. Terms with weight 0 are not computed."""
+    terminations: dict[str, Any] | None = None
+    """Registered termination terms (`legged_rl.terms.registry`), each `name: {}` or
+    `name: {params: {...}}`: any one that fires ends the episode (time-outs are not terminations).
+    None: the family's `default_terminations`. Drop one with `~task.terminations.NAME`."""
+    default_terminations: ClassVar[tuple[str, ...]] = ("fall",)
+    """The terminations of a config that names none (a run saved before they were config lines)."""
     soft_joint_limit: float = 0.9
-    """For `joint_limits`: fraction of each joint's range beyond which the penalty starts."""
+    """Default `soft_limit` of `joint_limits`: fraction of each joint's range beyond which the
+    penalty starts."""
     gait_period_s: float = 0.8
     """For the gait clock (`gait_phase` observation, `gait_contact` reward): one full stride."""
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     height_scan: HeightScanConfig = field(default_factory=HeightScanConfig)
     history_length: int = 1
-    """Frames of `policy_obs` the policy reads, oldest first. Above 1 the env adds a
-    `policy_history` group and the exported policy takes the whole history."""
+    """Old form of `observations.policy.history_length`: moved there when the config is typed."""
     estimator_obs: list[ObsTerm] = field(default_factory=list)
-    """What a state estimator learns to predict (DreamWaq: base velocity): the `estimator_target`
-    group, a training target only, never a policy input."""
+    """Old form of `observations.estimator_target` (what DreamWaq's estimator learns to predict)."""
     privileged_policy: bool = False
     """A teacher: its policy may read privileged terms. It is distilled into a student, not deployed."""
     teacher_obs: list[ObsTerm] = field(default_factory=list)
-    """A student's teacher's policy terms: the `teacher` group. Filled from the teacher run's config
-    when training starts."""
+    """Old form of `observations.teacher` (a student's teacher's policy terms, filled from the teacher
+    run's config when training starts)."""
     reset_joint_noise_rad: float = 0.1
     reset_base_vel_noise: float = 0.1
     max_qvel: float = 1000.0
     """An env whose |qvel| exceeds this (or is not finite) is counted as exploded and reset."""
+
+    def __post_init__(self) -> None:
+        migrate_observations(self)
+
+    def group_terms(self, name: str) -> list[ObsTerm]:
+        """The terms of observation group `name`, in order ([] when the task has no such group)."""
+        group = self.observations.get(name)
+        return list(group.terms) if group is not None else []
+
+    def history_length_of(self, name: str = "policy") -> int:
+        """Frames of group `name` its `<name>_history` group holds (1: no history group)."""
+        group = self.observations.get(name)
+        return group.history_length if group is not None else 1
 
 
 @dataclass
@@ -179,14 +269,17 @@ class VelocityTaskConfig(TaskConfig):
     family: str = "velocity"
     commands: CommandConfig = field(default_factory=CommandConfig)
     tracking_sigma: float = 0.25
-    """Width of the exp kernel of the velocity tracking terms, (m/s)^2."""
+    """Default `sigma` of `track_lin_vel_xy` and `track_ang_vel_z`: width of their exp kernel,
+    (m/s)^2 (a term's `params` override such knobs)."""
     feet_air_time_target_s: float = 0.2
+    """Default `target_s` of `feet_air_time`: air time a step should last."""
     base_height_target_m: float = 0.0
-    """For `base_height`: the base's height above the terrain under it."""
+    """Default `target_m` of `base_height`: the base's height above the terrain under it."""
     foot_clearance_target_m: float = 0.08
-    """For `feet_clearance`: swing-foot height above the terrain to reach."""
+    """Default `target_m` of `feet_clearance`: swing-foot height above the terrain to reach."""
     deviation_joints: list[str] = field(default_factory=list)
-    """For `joint_deviation`: the joints held near the default pose (empty: all policy joints)."""
+    """Default `joints` of `joint_deviation`: those held near the default pose (empty: all policy
+    joints)."""
     success_command_ranges: dict[str, list[float]] | None = None
     """Command ranges of the sim2sim success protocol (the exported contract's `success` block),
     {lin_vel_x, lin_vel_y, ang_vel_yaw: [lo, hi]}; None: the training ranges in `commands`."""
@@ -331,7 +424,14 @@ class TrackingTaskConfig(TaskConfig):
     family: str = "tracking"
     episode_length_s: float = 10.0
     motion: MotionConfig = field(default_factory=MotionConfig)
+    default_terminations: ClassVar[tuple[str, ...]] = (
+        "anchor_height_error",
+        "anchor_ori_error",
+        "end_effector_height_error",
+    )
+    """BeyondMimic's tracking failures (`tasks/tracking/terminations.py`), not the base's fall."""
     anchor_pos_sigma_m: float = 0.3
+    """Default `sigma` of `motion_anchor_pos` (each `motion_*` reward has one, in its unit)."""
     anchor_ori_sigma_rad: float = 0.4
     body_pos_sigma_m: float = 0.3
     body_ori_sigma_rad: float = 0.4
@@ -362,7 +462,7 @@ class FBTaskConfig(TaskConfig):
     family: str = "fb"
     episode_length_s: float = 10.0
     backward_obs: list[ObsTerm] = field(default_factory=list)
-    """What B reads and prompt rewards are computed from (the `backward` group): noise-free, raw."""
+    """Old form of `observations.backward` (what B reads and prompt rewards are computed from)."""
     prompts: dict[str, PromptConfig] = field(default_factory=dict)
     """Reward prompts by name, e.g. walk: {reward: walk, params: {vx: 0.5}} (names without dots, so
     `task.prompts.walk.params.vx=0.7` overrides)."""

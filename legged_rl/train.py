@@ -21,11 +21,12 @@ from rsl_rl.utils.logger import Logger
 
 from legged_rl import algorithms, distributed, registry
 from legged_rl.atomic import atomic_write_text
-from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, remove_partial_writes
-from legged_rl.compose import UserError, one_line, typed_config
-from legged_rl.config import REPO_ROOT, TrainConfig
+from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, remove_partial_writes, saved_env_state
+from legged_rl.compose import typed_config
+from legged_rl.config import REPO_ROOT, ObsGroup, TrainConfig
 from legged_rl.distributed import DistInfo
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.errors import UserError, one_line
 from legged_rl.logging.progress import ProgressBar
 from legged_rl.run_lock import locked_run_folder
 
@@ -36,7 +37,7 @@ RUN_FILES = ("model_*.pt", CONFIG_FILE)  # what a run writes atomically into its
 
 def policy_group(cfg: TrainConfig) -> str:
     """The observation group a policy reads: one frame, or the stacked history."""
-    return "policy_history" if cfg.task.history_length > 1 else "policy"
+    return "policy_history" if cfg.task.history_length_of("policy") > 1 else "policy"
 
 
 # ----- the rsl-rl-lib algorithms: their train_cfg dicts (registered in legged_rl.algorithms) -----
@@ -63,7 +64,7 @@ def dreamwaq_actor_config(cfg: TrainConfig) -> dict:
     return {
         **mlp_actor_config(cfg),
         "class_name": "legged_rl.models.dreamwaq:DreamWaqActor",
-        "history_length": cfg.task.history_length,
+        "history_length": cfg.task.history_length_of("policy"),
         "latent_dim": e.latent_dim,
         "encoder_hidden_dims": list(e.encoder_hidden_dims),
         "decoder_hidden_dims": list(e.decoder_hidden_dims),
@@ -114,8 +115,10 @@ def ppo_config(cfg: TrainConfig, algorithm: dict | None = None, actor: dict | No
 
 def dreamwaq_config(cfg: TrainConfig) -> dict:
     """PPO with DreamWaq's β-VAE context estimator learning alongside (legged_rl.algos.dreamwaq)."""
-    if cfg.task.history_length < 2 or not cfg.task.estimator_obs:
-        raise UserError("algo=dreamwaq needs task.history_length > 1 and task.estimator_obs")
+    if cfg.task.history_length_of("policy") < 2 or not cfg.task.group_terms("estimator_target"):
+        raise UserError(
+            "algo=dreamwaq needs task.observations.policy.history_length > 1 and an estimator_target group"
+        )
     e = cfg.algo.estimator
     estimator = {
         "class_name": "legged_rl.algos.dreamwaq:DreamWaqPPO",
@@ -132,7 +135,7 @@ def teacher_config(cfg: TrainConfig) -> TrainConfig:
     if not cfg.teacher_run:
         raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
     teacher = load_run_config(Path(cfg.teacher_run))
-    if teacher.algo.name != "ppo" or teacher.task.history_length != 1:
+    if teacher.algo.name != "ppo" or teacher.task.history_length_of("policy") != 1:
         raise UserError(f"teacher run {cfg.teacher_run} is not a one-frame PPO run (a teacher task)")
     return teacher
 
@@ -140,7 +143,9 @@ def teacher_config(cfg: TrainConfig) -> TrainConfig:
 def prepare_distillation(cfg: TrainConfig) -> TrainConfig:
     """The student's envs compute the teacher's own observation terms for it to label with."""
     teacher = teacher_config(cfg)
-    return dataclasses.replace(cfg, task=dataclasses.replace(cfg.task, teacher_obs=teacher.task.policy_obs))
+    teacher_group = ObsGroup(terms=teacher.task.group_terms("policy"))  # labels noise-free states
+    observations = {**cfg.task.observations, "teacher": teacher_group}
+    return dataclasses.replace(cfg, task=dataclasses.replace(cfg.task, observations=observations))
 
 
 def distillation_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
@@ -288,15 +293,6 @@ class Runner(OnPolicyRunner):
             self.alg.load(loaded, {"actor": True, "critic": True}, strict=True)
         except Exception as err:
             raise UserError(f"init_from checkpoint {path} does not fit this run: {one_line(err)}") from err
-
-
-def saved_env_state(checkpoint: dict) -> dict:
-    """The env state (`LeggedEnv.state_dict`) a checkpoint holds. Checkpoints from before
-    `env_state` kept its parts at top level."""
-    if "env_state" in checkpoint:
-        return checkpoint["env_state"]
-    legacy = {"terrain_levels": "terrain_levels", "command_state": "commands"}
-    return {new: checkpoint[old] for old, new in legacy.items() if old in checkpoint}
 
 
 class StudentRunner(Runner, DistillationRunner):

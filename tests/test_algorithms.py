@@ -15,8 +15,9 @@ from conftest import small_config
 from legged_rl import algorithms
 from legged_rl.algorithms import Algorithm, PolicyExport, algorithm_names, get_algorithm, register
 from legged_rl.checkpoint import load_checkpoint
-from legged_rl.compose import UserError, compose_config
+from legged_rl.compose import compose_config
 from legged_rl.config import AlgoConfig
+from legged_rl.errors import UserError
 from legged_rl.export.onnx_export import export_run
 from legged_rl.train import CONFIG_FILE, Runner, load_run_config, make_env, rsl_rl_config, train
 
@@ -197,6 +198,7 @@ def test_a_checkpoint_of_another_algorithm_is_refused(tmp_path: Path) -> None:
         runner.load(str(tmp_path / "model_1.pt"))
 
 
+@pytest.mark.slow
 def test_saved_config_names_its_algorithm(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     train(small_config("max_iterations=1", "algo.num_steps_per_env=4", f"run_dir={run_dir}"))

@@ -81,6 +81,7 @@ def corrupt_latest_checkpoint(run_dir: Path) -> Path:
 # ----- train: config input -----
 
 
+@pytest.mark.slow
 def test_unknown_task_lists_close_match_and_all_tasks(tmp_path: Path) -> None:
     line = assert_one_line_error(
         train_error(tmp_path, "task=velocity_flat_tiny"),
@@ -96,22 +97,26 @@ def test_unknown_task_lists_close_match_and_all_tasks(tmp_path: Path) -> None:
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_unknown_config_key(tmp_path: Path) -> None:
     assert_one_line_error(train_error(tmp_path, "foo=1"), "train", "foo")
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_config_the_env_rejects_is_a_one_line_error(tmp_path: Path) -> None:
     # Hydra accepts a new reward key; the env knows no such term and says which ones exist.
     result = train_error(tmp_path, "+task.rewards.foo=1.0")
     assert_one_line_error(result, "train", "unknown reward terms ['foo']", "track_lin_vel_xy")
 
 
+@pytest.mark.slow
 def test_wrong_type_names_key_value_and_expected_type(tmp_path: Path) -> None:
     line = assert_one_line_error(train_error(tmp_path, "num_envs=abc"), "train", "num_envs", "abc")
     assert "int" in line.lower(), f"the expected type is not named: {line!r}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override", ["num_envs", "=3", "num_envs=[1,"])
 def test_malformed_override_is_quoted(tmp_path: Path, override: str) -> None:
     assert_one_line_error(train_error(tmp_path, override), "train", override)
@@ -121,11 +126,13 @@ def test_malformed_override_is_quoted(tmp_path: Path, override: str) -> None:
 # ----- train: resume -----
 
 
+@pytest.mark.slow
 def test_resume_without_run_dir(tmp_path: Path) -> None:
     result = run_cli("train", *TINY_TRAIN, "resume=true", cwd=tmp_path)
     assert_one_line_error(result, "train", "resume", "run_dir")
 
 
+@pytest.mark.slow
 def test_resume_with_corrupt_checkpoint(run_copy: Path, tmp_path: Path) -> None:
     checkpoint = corrupt_latest_checkpoint(run_copy)
     result = run_cli(
@@ -134,6 +141,7 @@ def test_resume_with_corrupt_checkpoint(run_copy: Path, tmp_path: Path) -> None:
     assert_one_line_error(result, "train", checkpoint.name, "corrupt")
 
 
+@pytest.mark.slow
 def test_resume_with_config_that_does_not_fit_checkpoint(run_copy: Path, tmp_path: Path) -> None:
     result = run_cli(
         "train",
@@ -147,6 +155,7 @@ def test_resume_with_config_that_does_not_fit_checkpoint(run_copy: Path, tmp_pat
     assert_one_line_error(result, "train", latest_checkpoint(run_copy).name, "does not fit")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["corrupt_checkpoint", "override_does_not_fit"])
 def test_failed_resume_leaves_the_run_untouched(run_copy: Path, tmp_path: Path, damage: str) -> None:
     """A resume that cannot start must not rewrite the run (config.yaml included): never lost work."""
@@ -174,6 +183,7 @@ def test_failed_resume_leaves_the_run_untouched(run_copy: Path, tmp_path: Path, 
 # ----- export -----
 
 
+@pytest.mark.slow
 def test_export_folder_that_is_not_a_run(tmp_path: Path) -> None:
     folder = tmp_path / "not_a_run"
     folder.mkdir()
@@ -184,12 +194,14 @@ def test_export_folder_that_is_not_a_run(tmp_path: Path) -> None:
     assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
 
 
+@pytest.mark.slow
 def test_export_missing_folder(tmp_path: Path) -> None:
     folder = tmp_path / "no_such_run"
     assert_one_line_error(run_cli("export", folder, cwd=tmp_path), "export", str(folder))
     assert not folder.exists()
 
 
+@pytest.mark.slow
 def test_export_run_without_checkpoint(run_copy: Path, tmp_path: Path) -> None:
     for checkpoint in run_copy.glob("model_*.pt"):
         checkpoint.unlink()
@@ -198,6 +210,7 @@ def test_export_run_without_checkpoint(run_copy: Path, tmp_path: Path) -> None:
     assert (run_copy / "policy.onnx").read_bytes() == onnx_before
 
 
+@pytest.mark.slow
 def test_export_corrupt_checkpoint_keeps_existing_onnx(run_copy: Path, tmp_path: Path) -> None:
     onnx_before = (run_copy / "policy.onnx").read_bytes()
     checkpoint = corrupt_latest_checkpoint(run_copy)
@@ -206,6 +219,7 @@ def test_export_corrupt_checkpoint_keeps_existing_onnx(run_copy: Path, tmp_path:
     assert not list(run_copy.glob(".*.tmp")), "a failed export left a temporary file"
 
 
+@pytest.mark.slow
 def test_export_checkpoint_that_does_not_fit_config(run_copy: Path, tmp_path: Path) -> None:
     config_path = run_copy / "config.yaml"
     config = yaml.safe_load(config_path.read_text())
@@ -238,12 +252,14 @@ def edited_policy(tiny_run: Path, out: Path, key: str, edit) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_eval_missing_policy(tmp_path: Path) -> None:
     policy = tmp_path / "missing.onnx"
     assert_one_line_error(eval_cli(policy, tmp_path), "eval", str(policy), "not found")
     assert not (tmp_path / "eval").exists()
 
 
+@pytest.mark.slow
 def test_eval_file_that_is_not_onnx(tmp_path: Path) -> None:
     policy = tmp_path / "policy.onnx"
     policy.write_bytes(b"definitely not a protobuf\n")
@@ -251,6 +267,7 @@ def test_eval_file_that_is_not_onnx(tmp_path: Path) -> None:
     assert "onnx" in line.lower().replace(str(policy).lower(), "")
 
 
+@pytest.mark.slow
 def test_eval_policy_missing_a_contract_key(tiny_run: Path, tmp_path: Path) -> None:
     keys = [p.key for p in onnx.load(str(tiny_run / "policy.onnx")).metadata_props]
     key = next(k for k in keys if k.startswith("legged_rl.") and k != "legged_rl.version")
@@ -258,6 +275,7 @@ def test_eval_policy_missing_a_contract_key(tiny_run: Path, tmp_path: Path) -> N
     assert_one_line_error(eval_cli(policy, tmp_path), "eval", key)
 
 
+@pytest.mark.slow
 def test_eval_contract_joint_not_in_model(tiny_run: Path, tmp_path: Path) -> None:
     def rename_first(names: list[str]) -> list[str]:
         return ["no_such_joint", *names[1:]]
@@ -266,6 +284,7 @@ def test_eval_contract_joint_not_in_model(tiny_run: Path, tmp_path: Path) -> Non
     assert_one_line_error(eval_cli(policy, tmp_path), "eval", "no_such_joint")
 
 
+@pytest.mark.slow
 def test_eval_observation_layout_does_not_match_input(tiny_run: Path, tmp_path: Path) -> None:
     def grow_first_term(terms: list[dict]) -> list[dict]:
         terms[0]["size"] += 1
@@ -276,6 +295,7 @@ def test_eval_observation_layout_does_not_match_input(tiny_run: Path, tmp_path: 
     assert_one_line_error(eval_cli(policy, tmp_path), "eval", str(in_dim), str(in_dim + 1))
 
 
+@pytest.mark.slow
 def test_eval_model_that_does_not_parse(tiny_run: Path, tmp_path: Path) -> None:
     mjcf = tmp_path / "broken.xml"
     mjcf.write_text("<mujoco>\n  <worldbody>\n    <body name='torso'>\n</mujoco>\n")
@@ -283,6 +303,7 @@ def test_eval_model_that_does_not_parse(tiny_run: Path, tmp_path: Path) -> None:
     assert_one_line_error(result, "eval", str(mjcf), "does not load")
 
 
+@pytest.mark.slow
 def test_eval_missing_model(tiny_run: Path, tmp_path: Path) -> None:
     mjcf = tmp_path / "missing.xml"
     result = eval_cli(tiny_run / "policy.onnx", tmp_path, "--model", mjcf)
@@ -292,6 +313,7 @@ def test_eval_missing_model(tiny_run: Path, tmp_path: Path) -> None:
 # ----- plot -----
 
 
+@pytest.mark.slow
 def test_plot_missing_run(tmp_path: Path) -> None:
     run = tmp_path / "no_such_run"
     assert_one_line_error(run_cli("plot", run, cwd=tmp_path), "plot", str(run), "does not exist")
@@ -307,6 +329,7 @@ def _logged_run(run: Path) -> Path:
     return run
 
 
+@pytest.mark.slow
 def test_plot_several_runs_need_out_and_known_tags(tmp_path: Path) -> None:
     a, b = _logged_run(tmp_path / "a"), _logged_run(tmp_path / "b")
     assert_one_line_error(run_cli("plot", a, b, cwd=tmp_path), "plot", "--out")

@@ -16,7 +16,7 @@ import pytest
 
 from legged_rl.bench import throughput
 from legged_rl.bench.throughput import PARTS, RATIOS, RECORD_KEYS, run_benchmark
-from legged_rl.compose import UserError
+from legged_rl.errors import UserError
 
 MACHINE_KEYS = {"cpu_model", "cores", "python", "mujoco", "jax", "torch", "date"}
 NATIVE_RATES = ("raw_rollout_sps", "rollout_ref_sps", "native_sps")
@@ -39,6 +39,7 @@ def tiny_report() -> dict:
     return run_benchmark(["tiny_quad"], [8], 0.3, skip_mjx=True, skip_ppo=False)
 
 
+@pytest.mark.slow
 def test_tiny_run_has_every_key_and_consistent_ratios(tiny_report: dict) -> None:
     assert set(tiny_report["machine"]) >= MACHINE_KEYS
     (record,) = tiny_report["results"]
@@ -69,6 +70,7 @@ def _fake_parts(monkeypatch: pytest.MonkeyPatch, stall: set[tuple[str, str]]) ->
     monkeypatch.setattr(throughput, "part_command", command)
 
 
+@pytest.mark.slow
 def test_a_part_that_hangs_is_a_timeout_and_the_rest_is_measured(monkeypatch: pytest.MonkeyPatch) -> None:
     _fake_parts(monkeypatch, stall={("tiny_quad", "mjx")})
     report = run_benchmark(["tiny_quad"], [4], 0.1, skip_mjx=False, skip_ppo=False, row_timeout_s=1.0)
@@ -80,6 +82,7 @@ def test_a_part_that_hangs_is_a_timeout_and_the_rest_is_measured(monkeypatch: py
     assert record["ppo_ratio"] == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_cli_reports_a_timeout_prints_every_row_and_exits_0(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
@@ -98,6 +101,7 @@ def test_cli_reports_a_timeout_prints_every_row_and_exits_0(
     assert records["tiny_quad"]["timed_out"] == ["mjx"] and records["g1_feet"]["timed_out"] == []
 
 
+@pytest.mark.slow
 def test_mjx_env_counts_limit_mjx_and_add_their_rows(monkeypatch: pytest.MonkeyPatch) -> None:
     _fake_parts(monkeypatch, stall=set())
     report = run_benchmark(["tiny_quad"], [8], 0.1, skip_mjx=False, skip_ppo=True, mjx_env_counts=[4])
@@ -124,6 +128,7 @@ def _number(cell: str) -> float:
     return float(cell[:-1] if scale != 1.0 else cell) * scale
 
 
+@pytest.mark.slow
 def test_cli_prints_the_table_and_writes_json(tmp_path: Path) -> None:
     out = tmp_path / "bench" / "out.json"
     cmd = [sys.executable, "-m", "legged_rl.cli", "bench", "--robot", "tiny_quad", "--num-envs", "8"]

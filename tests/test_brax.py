@@ -10,6 +10,11 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
+
 # A fixed forward command makes the learning signal clear in a short run.
 FORWARD = [
     "task.commands.lin_vel_x=[0.5,0.5]",
@@ -74,13 +79,13 @@ def test_jax_terms_equal_the_torch_terms_on_the_same_state() -> None:
             "feet_air_time": jnp.zeros(len(cfg.robot.foot_bodies)),
         }
         jax_obs = np.asarray(benv._observe(data, info))
-        torch_obs = env._observe(cfg.task.policy_obs, noise=False)[0].numpy()
+        torch_obs = env.observe_group("policy")[0].numpy()
         terms = {}
         a = jnp.asarray(action[0].numpy())
         for name in ("track_lin_vel_xy", "track_ang_vel_z", "lin_vel_z", "ang_vel_xy", "flat_orientation",
                      "joint_acc"):
             jax_value = float(_REWARDS[name](benv, data, info, a, jnp.array(False))[0])
-            terms[name] = [jax_value, float(env.reward_functions[name](env)[0])]
+            terms[name] = [jax_value, float(env.reward_terms[name](env)[0])]
         print(json.dumps({"obs": np.abs(jax_obs - torch_obs).max().item(), "terms": terms}))
         """
     )

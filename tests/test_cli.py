@@ -6,7 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from legged_rl.registry import list_tasks, task_names
+
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
 
 
 def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -24,9 +29,9 @@ def test_list_prints_every_task_name_first(tmp_path: Path) -> None:
         assert task.description in line
 
 
-def test_export_eval_plot_commands(tiny_run: Path, tmp_path: Path) -> None:
+def test_export_eval_plot_commands(trained_tiny_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "policy.onnx"
-    result = run_cli("export", str(tiny_run), "--out", str(out), cwd=tmp_path)
+    result = run_cli("export", str(trained_tiny_run), "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert f"onnx: {out}" in result.stdout and out.is_file()
 
@@ -51,7 +56,7 @@ def test_export_eval_plot_commands(tiny_run: Path, tmp_path: Path) -> None:
     video_line = next(line for line in result.stdout.splitlines() if line.startswith("video: "))
     assert (eval_dir / "video.mp4").is_file() or "unavailable" in video_line or "failed" in video_line
 
-    result = run_cli("plot", str(tiny_run), "--out", str(tmp_path / "plots"), cwd=tmp_path)
+    result = run_cli("plot", str(trained_tiny_run), "--out", str(tmp_path / "plots"), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     pngs = sorted((tmp_path / "plots").glob("*.png"))
     # The tiny run ends no episode, so it has loss, perf and policy curves but no reward curves yet.

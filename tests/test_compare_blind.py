@@ -48,6 +48,7 @@ def test_summary_pools_falls_and_estimates() -> None:
     assert compare_blind.summarise([_walk("rough", 0.2)], ["rough"])["estimate_rmse_mps"] is None
 
 
+@pytest.mark.slow
 def test_parallel_walks_give_the_same_results(tiny_run: Path) -> None:
     settings = compare_blind.TrackSettings(types=["rough", "stairs_up"], num_tiles=2, push_interval_s=1.0)
     policies = {"a": tiny_run / "policy.onnx", "b": tiny_run / "policy.onnx"}

@@ -12,19 +12,18 @@ import onnx
 import pytest
 
 from legged_rl.config import REPO_ROOT
-from legged_rl.eval import kinds
-from legged_rl.eval.contract import (
+from legged_rl.contract import kinds as contract_kinds
+from legged_rl.contract.rules import ContractError, KindSchema
+from legged_rl.contract.schema import (
     CONTRACT_VERSION,
     FIELD_SINCE,
     KEY_PREFIX,
     LEGACY_COMMAND_KEYS,
-    OLDER_VELOCITY_RESET,
     READABLE_VERSIONS,
     Contract,
-    ContractError,
-    success_block,
-    validate_success,
 )
+from legged_rl.contract.velocity import OLDER_VELOCITY_RESET, success_block
+from legged_rl.eval import kinds
 from legged_rl.eval.policy import load_policy
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
@@ -199,10 +198,11 @@ def test_bad_success_block_is_refused_in_one_line(v5: Contract, block) -> None:
     assert "\n" not in str(err.value)
 
 
-def test_success_block_is_for_velocity_policies_only() -> None:
-    validate_success({}, "motion")
-    with pytest.raises(ContractError, match="'success' is for velocity policies; a motion policy's must be"):
-        validate_success(success_block(SUCCESS_RANGES), "motion")
+def test_success_block_is_for_velocity_policies_only(v5: Contract) -> None:
+    prompt_policy = dataclasses.replace(v5, command={"kind": "prompt", "params": {}}, success={})
+    prompt_policy.validate()
+    with pytest.raises(ContractError, match="'success' is for velocity policies; a prompt policy's must be"):
+        dataclasses.replace(prompt_policy, success=success_block(SUCCESS_RANGES)).validate()
 
 
 BAD_V5_FIELDS = {
@@ -271,7 +271,7 @@ def test_unknown_kind_is_refused_in_one_line(contract: Contract) -> None:
     assert str(err.value) == "command kind 'x' is unknown to this evaluator (known: motion, prompt, velocity)"
 
 
-# --- a new command kind is one schedule class, one scorer class and a validator -------------
+# --- a new command kind is its schema, one schedule class and one scorer class --------------
 
 
 def _validate_hold(params: dict) -> None:
@@ -284,10 +284,6 @@ class HoldSchedule(CommandSchedule):
 
     def __init__(self, params: dict, control_dt_s: float, rng: np.random.Generator) -> None:
         self.value = np.array(params["command"], dtype=np.float64)
-
-    @staticmethod
-    def idle_command(params: dict) -> np.ndarray:
-        return np.zeros(3)
 
     def command(self, step: int, robot) -> np.ndarray:
         return self.value
@@ -302,17 +298,21 @@ class HoldScorer(Scorer):
     def reset(self, robot) -> None:
         self.vx = []
 
-    def after_step(self, robot) -> None:
+    def after_step(self, robot, step: int) -> None:
         self.vx.append(float(robot.base_velocity()[0][0]))
 
     def score(self, episode) -> dict:
         return {"mean_vx_mps": float(np.mean(self.vx)), "steps": len(self.vx)}
 
 
+HOLD = KindSchema("hold", validate_params=_validate_hold, command_size=3)
+
+
 @pytest.fixture
 def hold_kind(monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setattr(kinds, "_KINDS", dict(kinds._KINDS))
-    kinds.register_command_kind("hold", validate=_validate_hold, schedule=HoldSchedule, scorer=HoldScorer)
+    monkeypatch.setattr(contract_kinds, "_SCHEMAS", dict(contract_kinds._SCHEMAS))
+    kinds.register_command_kind(HOLD, schedule=HoldSchedule, scorer=HoldScorer)
 
 
 def _hold_policy(contract: Contract, path: Path, params: dict) -> Path:
@@ -327,7 +327,7 @@ def _hold_policy(contract: Contract, path: Path, params: dict) -> Path:
 def test_a_registered_kind_drives_and_scores_the_plain_evaluation(
     hold_kind, contract: Contract, tmp_path: Path
 ) -> None:
-    assert kinds.known_kinds() == ("hold", "motion", "prompt", "velocity")
+    assert kinds.known_kinds() == contract_kinds.known_kinds() == ("hold", "motion", "prompt", "velocity")
     policy = _hold_policy(contract, tmp_path / "hold.onnx", {"command": [0.4, 0.0, 0.0]})
     settings = EvalSettings(seed=0, episodes=2, duration_s=1.0, video=False)
     report = evaluate(policy, tmp_path / "eval", settings=settings)
@@ -353,4 +353,9 @@ def test_a_registered_kind_drives_and_scores_the_plain_evaluation(
 
 def test_a_kind_registers_once(hold_kind) -> None:
     with pytest.raises(ValueError, match="already registered"):
-        kinds.register_command_kind("hold", validate=_validate_hold, schedule=HoldSchedule, scorer=HoldScorer)
+        kinds.register_command_kind(HOLD, schedule=HoldSchedule, scorer=HoldScorer)
+    # Another schema under a built-in's name is refused by the contract too.
+    with pytest.raises(ValueError, match="already registered"):
+        contract_kinds.register_kind_schema(
+            KindSchema("velocity", validate_params=_validate_hold, command_size=3)
+        )

@@ -8,7 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
+
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
 
 TRAIN = [
     "num_envs=16",

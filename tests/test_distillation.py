@@ -10,8 +10,8 @@ import pytest
 import torch
 from conftest import small_config
 
-from legged_rl.compose import UserError
-from legged_rl.config import ObsTerm
+from legged_rl.config import ObsGroup, ObsTerm
+from legged_rl.errors import UserError
 from legged_rl.eval.sim2sim import Sim2Sim
 from legged_rl.export.onnx_export import export_run
 from legged_rl.logging.mcap_log import read_scalars
@@ -36,10 +36,11 @@ def teacher_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 def test_student_acts_and_the_frozen_teacher_labels_the_states_it_visits(teacher_run: Path, tmp_path: Path):
     teacher_cfg = load_run_config(teacher_run)
     cfg = small_config(*STUDENT, f"teacher_run={teacher_run}", "algo.num_steps_per_env=6")
-    cfg.task.teacher_obs = teacher_cfg.task.policy_obs
+    cfg.task.observations["teacher"] = ObsGroup(terms=teacher_cfg.task.group_terms("policy"))
     env = make_env(cfg)
     runner = StudentRunner(env, rsl_rl_config(cfg, teacher_cfg), log_dir=str(tmp_path), progress=False)
     runner.load_teacher(latest_checkpoint(teacher_run))
@@ -63,6 +64,7 @@ def test_student_acts_and_the_frozen_teacher_labels_the_states_it_visits(teacher
         assert torch.equal(v, teacher_weights[k]), f"the teacher must stay frozen ({k} moved)"
 
 
+@pytest.mark.slow
 def test_dagger_closes_the_gap_to_the_teacher(teacher_run: Path, tmp_path: Path):
     run_dir = tmp_path / "student"
     train(small_config(*STUDENT, f"teacher_run={teacher_run}", "max_iterations=12", f"run_dir={run_dir}"))
@@ -81,10 +83,11 @@ def test_student_without_a_teacher_is_refused(tmp_path: Path):
         )
 
 
+@pytest.mark.slow
 def test_a_teacher_is_scored_in_sim2sim_on_the_privileged_inputs_it_trained_with(tmp_path: Path):
     cfg = small_config("max_iterations=1", "algo.num_steps_per_env=4", f"run_dir={tmp_path / 'teacher'}")
     cfg.task.privileged_policy = True
-    cfg.task.policy_obs += [
+    cfg.task.observations["policy"].terms += [
         ObsTerm(name="base_lin_vel", scale=2.0),
         ObsTerm(name="foot_contact"),
         ObsTerm(name="height_scan", clip=1.0),
@@ -103,7 +106,7 @@ def test_a_teacher_is_scored_in_sim2sim_on_the_privileged_inputs_it_trained_with
     mujoco.mj_setState(sim.model, sim.data, env.backend.state[0], mujoco.mjtState.mjSTATE_INTEGRATION)
     sim.step_count = int(env.episode_length_buf[0])
     contacts_seen = 0
-    # In lockstep (mjbatch is bitwise mj_step) the env's contact sensors and the evaluator's
+    # In lockstep (`mujoco.batch` is bitwise mj_step) the env's contact sensors and the evaluator's
     # contact forces both describe the state at the start of the last substep.
     for _ in range(10):
         action = small_action()

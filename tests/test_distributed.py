@@ -14,9 +14,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
+
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
 
 RANKS, ENVS, STEPS, ITERATIONS = 2, 16, 8, 3
 REPO_ROOT = Path(__file__).resolve().parents[1]

@@ -133,6 +133,7 @@ def test_env_history_after_a_reset_holds_only_the_new_episode():
     assert torch.equal(frames[0, -1], obs["policy"][0]) and torch.equal(frames[0, :-1], before[0, 1:])
 
 
+@pytest.mark.slow
 def test_training_logs_each_estimator_term(dreamwaq_run: Path):
     scalars = read_scalars(dreamwaq_run / "train.mcap")
     for term in ("velocity", "reconstruction", "kl"):
@@ -140,6 +141,7 @@ def test_training_logs_each_estimator_term(dreamwaq_run: Path):
         assert len(values) == 2 and all(np.isfinite(values))
 
 
+@pytest.mark.slow
 def test_export_reproduces_torch_policy_and_estimate_on_the_env_history(dreamwaq_run: Path):
     cfg = load_run_config(dreamwaq_run)
     env = make_env(cfg, num_envs=4)
@@ -154,12 +156,13 @@ def test_export_reproduces_torch_policy_and_estimate_on_the_env_history(dreamwaq
         np.testing.assert_allclose(estimate, actor.encode(obs)[0].numpy(), rtol=0, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_evaluator_keeps_the_history_the_way_the_env_does(dreamwaq_run: Path):
     env = make_env(load_run_config(dreamwaq_run), num_envs=1)
     env.add_noise = False
     env.reset_all()
-    env.history.reset(torch.tensor([0]))
-    env.history.push(env.get_observations()["policy"])
+    env.histories["policy"].reset(torch.tensor([0]))
+    env.histories["policy"].push(env.get_observations()["policy"])
     sim = Sim2Sim(dreamwaq_run / "policy.onnx")
     sim.reset()
     mujoco.mj_setState(sim.model, sim.data, env.backend.state[0], INTEGRATION)

@@ -75,8 +75,8 @@ def test_every_task_creates_resets_and_steps(task: str) -> None:
     cfg = _config_or_skip(task)
     env = make_env(cfg)
     assert env.num_envs == 16
-    policy_dim = sum(_term_size(t.name, env) for t in cfg.task.policy_obs)
-    critic_dim = sum(_term_size(t.name, env) for t in cfg.task.critic_obs)
+    policy_dim = sum(_term_size(t.name, env) for t in cfg.task.group_terms("policy"))
+    critic_dim = sum(_term_size(t.name, env) for t in cfg.task.group_terms("critic"))
 
     env.reset_all()
     obs = env.get_observations()
@@ -125,8 +125,8 @@ def test_fall_is_a_termination_not_a_timeout() -> None:
 
 @pytest.mark.parametrize("term", sorted(obs_terms.PRIVILEGED))
 def test_privileged_term_in_policy_group_is_rejected(term: str) -> None:
-    cfg = small_config(f"task.policy_obs.0.name={term}")
-    assert cfg.task.policy_obs[0].name == term
+    cfg = small_config(f"task.observations.policy.terms.0.name={term}")
+    assert cfg.task.group_terms("policy")[0].name == term
     with pytest.raises(ValueError, match=term):
         make_env(cfg)
 
@@ -134,7 +134,7 @@ def test_privileged_term_in_policy_group_is_rejected(term: str) -> None:
 @pytest.mark.parametrize("task", registry.task_names())
 def test_no_task_feeds_its_policy_a_privileged_term(task: str) -> None:
     cfg = small_config(f"task={task}")
-    policy_terms = {t.name for t in cfg.task.policy_obs}
+    policy_terms = {t.name for t in cfg.task.group_terms("policy")}
     if cfg.task.privileged_policy and cfg.task.family == "fb":
         # An FB actor reads the base velocity (judged in sim2sim; a robot needs an estimator): nothing else.
         assert policy_terms - set(obs_terms.DEPLOYABLE) == {"base_lin_vel"}
@@ -170,7 +170,7 @@ def test_observation_noise_switch() -> None:
     gen = torch.Generator().manual_seed(0)
     for _ in range(5):
         env.step(_random_actions(env, gen, scale=0.3))
-    policy_terms = env.task_cfg.policy_obs
+    policy_terms = env.task_cfg.group_terms("policy")
     assert any(t.noise > 0 for t in policy_terms), "the default task should have policy noise"
     clean = _clean(env, policy_terms)
 
@@ -178,7 +178,7 @@ def test_observation_noise_switch() -> None:
     noisy = env.get_observations()
     assert not torch.allclose(noisy["policy"], clean, atol=1e-6), "noise is on but the obs are clean"
     # The critic group never gets noise.
-    assert torch.allclose(noisy["critic"], _clean(env, env.task_cfg.critic_obs), atol=1e-6, rtol=0)
+    assert torch.allclose(noisy["critic"], _clean(env, env.task_cfg.group_terms("critic")), atol=1e-6, rtol=0)
     # Noise stays within each term's +-noise (scaled), and terms without noise are untouched.
     start = 0
     for t in policy_terms:

@@ -7,8 +7,9 @@ import pytest
 import torch
 from conftest import small_config
 
-from legged_rl.compose import UserError, compose_config
-from legged_rl.config import ObsTerm, VelocityTaskConfig
+from legged_rl.compose import compose_config
+from legged_rl.config import ObsGroup, ObsTerm, VelocityTaskConfig
+from legged_rl.errors import UserError
 from legged_rl.train import make_env
 
 
@@ -63,38 +64,40 @@ def test_terminations_are_public_and_reward_terms_read_them(cfg) -> None:
 class _CountingTerm:
     """A stateful reward term: counts steps since its env's reset; records the resets it saw."""
 
-    def __init__(self) -> None:
-        self.count: torch.Tensor | None = None
+    def __init__(self, env) -> None:
+        self.count = torch.zeros(env.num_envs, dtype=torch.float64)
         self.resets: list[list[int]] = []
 
     def __call__(self, env) -> torch.Tensor:
-        if self.count is None:
-            self.count = torch.zeros(env.num_envs, dtype=torch.float64)
         self.count += 1
         return self.count.clone()
 
     def reset(self, ids: torch.Tensor) -> None:
         self.resets.append(ids.tolist())
-        if self.count is not None:
-            self.count[ids] = 0.0
+        self.count[ids] = 0.0
 
 
-def test_stateful_reward_terms_reset_with_their_envs_and_weight_zero_terms_are_not_computed() -> None:
-    from tasks.locomotion.velocity import VelocityTask
+@pytest.fixture
+def test_terms():
+    """Two reward terms of this test's own, registered while it runs: `counting` (stateful) and
+    `never`, which records its calls."""
+    from legged_rl.terms.registry import REWARDS
 
-    counting = _CountingTerm()
-    calls = []
+    calls: list[int] = []
+    REWARDS(_CountingTerm, name="counting")
+    REWARDS(lambda env: calls.append(1) or torch.zeros(env.num_envs), name="never")
+    yield calls
+    REWARDS.remove("counting")
+    REWARDS.remove("never")
 
-    class Task(VelocityTask):
-        reward_functions = {
-            **VelocityTask.reward_functions,
-            "counting": counting,
-            "never": lambda env: calls.append(1) or torch.zeros(env.num_envs),
-        }
 
+def test_stateful_reward_terms_reset_with_their_envs_and_weight_zero_terms_are_not_computed(
+    test_terms,
+) -> None:
     cfg = small_config()
     cfg.task.rewards = {"counting": 1.0, "never": 0.0}
-    env = Task(cfg)
+    env = make_env(cfg)
+    counting = env.reward_terms["counting"]  # one instance per env, built from its class
     actions = torch.zeros(env.num_envs, env.num_actions)
     env.step(actions)
     env.step(actions)
@@ -102,8 +105,28 @@ def test_stateful_reward_terms_reset_with_their_envs_and_weight_zero_terms_are_n
     env._reset(torch.tensor([0, 5]))
     assert counting.resets[-1] == [0, 5]
     assert counting.count[[0, 5]].tolist() == [0.0, 0.0] and counting.count[1] == 2.0
-    assert calls == [], "a weight-0 term was computed"
-    assert "never" not in env.episode_sums
+    assert test_terms == [], "a weight-0 term was computed"
+    assert "never" not in env.episode_sums and "never" not in env.reward_terms
+
+
+def test_terminations_are_config_lines_and_an_old_config_gets_its_familys(cfg) -> None:
+    floor = small_config("~task.terminations.fall")  # no termination: a base on the floor goes on
+    env = make_env(floor)
+    env.qpos[:, 2] = 0.0
+    _, _, dones, _ = env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert not dones.any() and not env.terminations.any()
+    cfg.task.terminations = None  # a run saved before terminations were config lines
+    assert list(make_env(cfg).termination_terms) == ["fall"]
+
+
+def test_reward_params_come_from_config_over_the_tasks_knob() -> None:
+    line = "task.rewards.track_lin_vel_xy={weight:2.0,params:{sigma:0.5}}"
+    env = make_env(small_config(line, "task.tracking_sigma=0.1"))
+    assert env.reward_weights["track_lin_vel_xy"] == 2.0
+    assert env.reward_terms["track_lin_vel_xy"].keywords == {"sigma": 0.5}
+    assert env.reward_terms["track_ang_vel_z"].keywords == {"sigma": 0.1}  # the knob, where no params
+    with pytest.raises(UserError, match=r"track_lin_vel_xy has no parameters \['width'\]"):
+        make_env(small_config("task.rewards.track_lin_vel_xy={weight:1.0,params:{width:0.5}}"))
 
 
 def test_each_family_has_its_own_schema_and_an_unknown_key_is_a_one_line_error() -> None:
@@ -114,13 +137,15 @@ def test_each_family_has_its_own_schema_and_an_unknown_key_is_a_one_line_error()
 
 
 def test_a_term_of_another_command_kind_is_refused(cfg) -> None:
-    cfg.task.policy_obs = [*cfg.task.policy_obs, ObsTerm(name="motion_command")]
+    cfg.task.observations["policy"].terms.append(ObsTerm(name="motion_command"))
     with pytest.raises(UserError, match="reads a motion command"):
         make_env(cfg)
 
 
 def test_further_observation_groups_come_from_config(cfg) -> None:
-    cfg.task.observation_groups = {"reference": [ObsTerm(name="joint_pos_rel"), ObsTerm(name="base_ang_vel")]}
+    cfg.task.observations["reference"] = ObsGroup(
+        terms=[ObsTerm(name="joint_pos_rel"), ObsTerm(name="base_ang_vel")]
+    )
     env = make_env(cfg)
     obs = env.get_observations()
     assert obs["reference"].shape == (env.num_envs, env.num_actions + 3)

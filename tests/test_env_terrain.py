@@ -22,7 +22,7 @@ SMALL_GRID = [
 ]
 
 
-@pytest.mark.parametrize("backend", ["native", "mjx"])
+@pytest.mark.parametrize("backend", ["native", pytest.param("mjx", marks=pytest.mark.slow)])  # MJX compiles
 def test_robots_spawn_on_their_tiles_and_stand_on_the_height_field(backend: str) -> None:
     cfg = small_config(
         "task=velocity_flat_quadruped",

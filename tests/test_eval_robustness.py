@@ -21,10 +21,10 @@ from legged_rl.eval.policy import Policy
 from legged_rl.eval.robot import Robot, root_body
 from legged_rl.eval.robustness import standard_settings
 from legged_rl.eval.rollout import rollout
-from legged_rl.eval.schedules import VelocitySchedule
-from legged_rl.eval.scorers import EffortScorer, Scorer, SurvivalScorer, VelocityScorer
+from legged_rl.eval.scorers import EffortScorer, Scorer, SurvivalScorer
 from legged_rl.eval.sim2sim import EvalSettings, evaluate, load_policy
 from legged_rl.eval.track import TrackSettings, evaluate_track
+from legged_rl.eval.velocity import VelocitySchedule, VelocityScorer
 
 TINY_SUCCESS = {
     "episodes": 1,
@@ -114,7 +114,7 @@ class _Policy:
     def observe(self, state):
         return state
 
-    def act(self, obs) -> np.ndarray:
+    def act(self, obs, step) -> np.ndarray:
         return np.zeros(1)
 
 
@@ -122,7 +122,7 @@ class _Commands(Scorer):
     def reset(self, robot) -> None:
         self.seen = []
 
-    def after_step(self, robot) -> None:
+    def after_step(self, robot, step) -> None:
         self.seen.append(robot.command.copy())
 
     def score(self, episode) -> dict:
@@ -184,7 +184,7 @@ def test_reported_torque_is_the_pd_law_of_each_substep(tiny_run: Path) -> None:
     assert not np.allclose(expected[0], expected[-1]), "substeps must differ for the test to mean anything"
     effort = EffortScorer()
     effort.reset(robot)
-    effort.after_step(robot)
+    effort.after_step(robot, 0)
     score = effort.score(None)
     assert score["mean_abs_torque_nm"] == pytest.approx(np.mean(np.abs(expected)), abs=1e-12)
     assert score["mean_mech_power_w"] == pytest.approx(np.mean(np.sum(np.abs(expected * speeds), axis=1)))

@@ -15,15 +15,10 @@ import pytest
 import torch
 from conftest import small_config
 
-from legged_rl.compose import UserError
 from legged_rl.config import REPO_ROOT
-from legged_rl.eval.contract import (
-    CONTRACT_VERSION,
-    KEY_PREFIX,
-    LEGACY_COMMAND_KEYS,
-    Contract,
-    ContractError,
-)
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import CONTRACT_VERSION, KEY_PREFIX, LEGACY_COMMAND_KEYS, Contract
+from legged_rl.errors import UserError
 from legged_rl.export.onnx_export import (
     PARITY_TOLERANCE,
     build_contract,
@@ -95,7 +90,7 @@ def test_metadata_contract_round_trips(run) -> None:
     assert contract.kp == list(cfg.robot.kp)
     assert contract.kd == list(cfg.robot.kd)
     assert contract.default_joint_pos == list(cfg.robot.default_joint_pos)
-    assert [t["name"] for t in contract.observation] == [t.name for t in cfg.task.policy_obs]
+    assert [t["name"] for t in contract.observation] == [t.name for t in cfg.task.group_terms("policy")]
     assert contract == build_contract(cfg, env)
     # v4: the command is a {kind, params} block; the v3 velocity-only fields are gone.
     assert contract.version == CONTRACT_VERSION == 5

@@ -176,7 +176,8 @@ def test_terminated_transitions_do_not_bootstrap():
     assert losses[0] == losses[1]
 
 
-def test_aux_critic_learns_the_env_reward_and_the_actor_follows_it():
+@pytest.mark.slow
+def test_aux_critic_learns_the_env_reward_and_the_actor_follows_it(one_thread):
     """The auxiliary critic's TD target is the batch's reward (no bootstrap where terminated), and
     its value enters the actor's loss: with weight 0 the actor's update is the plain FB one."""
     batch = random_batch(0, n=64)
@@ -295,6 +296,7 @@ def one_thread():
     torch.set_num_threads(threads)
 
 
+@pytest.mark.slow
 def test_fb_learns_zero_shot_rewards_and_goals_on_a_point_mass(one_thread):
     g = torch.Generator().manual_seed(0)
     buffer = collect_random(200, g)  # 10k transitions
@@ -345,6 +347,7 @@ def test_fb_learns_zero_shot_rewards_and_goals_on_a_point_mass(one_thread):
     assert np.mean(goal_dist) < 0.5 * np.mean(random_dist), report
 
 
+@pytest.mark.slow
 def test_cpr_discriminator_separates_expert_windows_from_buffer_states(one_thread):
     """Experts sweep along the line y = 0.8; buffer states are uniform. After a short training the
     discriminator (and so the critic's reward) scores expert (s, z) pairs above buffer ones."""

@@ -11,10 +11,11 @@ import torch
 
 from legged_rl.algos.fb.prompting import make_prompt, motion_prompt, parse_spec
 from legged_rl.cli import main
-from legged_rl.compose import UserError, compose_config
-from legged_rl.envs.math import rotate_inverse
+from legged_rl.compose import compose_config
+from legged_rl.errors import UserError
 from legged_rl.logging.mcap_log import read_scalars
 from legged_rl.motion.data import MOTION_DIR_ENV
+from legged_rl.terms.quat import rotate_inverse
 from legged_rl.train import make_env, train
 from tasks.fb.expert import ClipRows, ExpertMotions, expand_clips
 from tasks.tracking.tracking import RobotReference
@@ -175,6 +176,7 @@ def cpr_run(tmp_path_factory):
     return run_dir
 
 
+@pytest.mark.slow
 def test_cpr_runner_trains_the_discriminator(cpr_run):
     curves = read_scalars(cpr_run / "train.mcap")
     assert curves["Train/total_updates"][-1][1] == 7 * 12  # the first iteration is the warm-up
@@ -189,13 +191,14 @@ def test_cpr_runner_trains_the_discriminator(cpr_run):
         assert np.isfinite([v for _, v in curves[key]]).all()
 
 
+@pytest.mark.slow
 def test_goal_and_motion_prompts_from_a_clip(cpr_run, env):
     goal_path = make_prompt(cpr_run, f"goal={WALK}@0.5", episodes=2)
     goal = json.loads(goal_path.read_text())
     rows, ref = env.clip_reference(WALK)
     assert goal["kind"] == "goal" and len(goal["z"]) == 16 and goal["source"]["frame"] == 25
     np.testing.assert_allclose(goal["source"]["goal"], rows[25].numpy(), atol=1e-6)
-    assert goal["eval"]["metric"] == "goal_distance"
+    assert goal["eval"]["metric"] == "goal_feature_rmse"
 
     motion = json.loads(make_prompt(cpr_run, f"motion={WALK}", episodes=2).read_text())
     z = torch.tensor(motion["z"])

@@ -20,9 +20,10 @@ import pytest
 from test_fb_cpr import g1_config
 from test_fb_export import Z_DIM, _write_run
 
-from legged_rl.compose import UserError
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import Contract
+from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.policy import Policy
 from legged_rl.eval.prompt import PromptSchedule, PromptScorer, prompt_params, prompt_z
 from legged_rl.eval.robot import Robot, contract_model
@@ -30,6 +31,7 @@ from legged_rl.eval.rollout import rollout
 from legged_rl.eval.scorers import Scorer
 from legged_rl.eval.sim2sim import EvalSettings, evaluate
 from legged_rl.export.fb_export import export_run, fb_contract
+from legged_rl.logging.mcap_log import read_topic
 from legged_rl.sim.model import ModelError
 from legged_rl.train import load_run_config, make_env
 
@@ -186,6 +188,16 @@ def test_motion_episode_lasts_the_clip_or_the_duration_whichever_is_shorter(moti
     assert long["per_episode"][0]["survival_time_s"] == pytest.approx(STEPS * dt)
 
 
+def test_the_log_records_the_z_row_of_the_one_step_index(motion_run, tmp_path: Path) -> None:
+    """The `/command` message of step t names the row the policy was fed at t (the rollout's index,
+    restarting at each episode), as the policy test above records it."""
+    settings = EvalSettings(episodes=2, duration_s=(STEPS + 4) * 0.02, video=False, prompt="track")
+    evaluate(motion_run[0], tmp_path, settings=settings)
+    commands = read_topic(tmp_path / "rollout.mcap", "/command")
+    logged = [(m["episode"], m["step"], m["z_row"], m["prompt"]) for m in commands]
+    assert logged == [(e, t, t, "track") for e in (0, 1) for t in range(STEPS)]
+
+
 # ----- tracking errors -----
 class TrajectoryLog(Scorer):
     """The robot's root pose and joints at the reset and after every step."""
@@ -193,7 +205,7 @@ class TrajectoryLog(Scorer):
     def reset(self, robot: Robot) -> None:
         self.frames = [self._frame(robot)]
 
-    def after_step(self, robot: Robot) -> None:
+    def after_step(self, robot: Robot, step: int) -> None:
         self.frames.append(self._frame(robot))
 
     def _frame(self, robot: Robot) -> tuple:

@@ -23,10 +23,12 @@ from test_export import SCHEMA, _decoded, schema_errors
 from legged_rl.algos.fb import FBAgent
 from legged_rl.checkpoint import atomic_torch_save
 from legged_rl.cli import main
-from legged_rl.compose import UserError, compose_config
+from legged_rl.compose import compose_config
 from legged_rl.config import REPO_ROOT, RandomizationConfig
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import KEY_PREFIX, OPTIONAL_FIELDS, Contract
+from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import KEY_PREFIX, OPTIONAL_FIELDS, Contract, ContractError
 from legged_rl.eval.policy import load_policy
 from legged_rl.eval.prompt import PromptScorer, backward_features, prompt_params, reward_function
 from legged_rl.eval.sim2sim import Sim2Sim
@@ -137,7 +139,9 @@ def test_contract_carries_b_and_the_prompts_and_round_trips(fb_run: FBRun) -> No
     cfg = load_run_config(fb_run.path)
     assert contract.command == {"kind": "prompt", "params": {}}
     assert contract.backward["file"] == "policy_backward.onnx"
-    assert [t["name"] for t in contract.backward["observation"]] == [t.name for t in cfg.task.backward_obs]
+    assert [t["name"] for t in contract.backward["observation"]] == [
+        t.name for t in cfg.task.group_terms("backward")
+    ]
     assert sum(t["size"] for t in contract.backward["observation"]) == fb_run.agent.goal_dim
     assert set(contract.prompts) == {"walk", "stand_up"}
     walk, goal = contract.prompts["walk"], contract.prompts["stand_up"]
@@ -228,8 +232,9 @@ def test_evaluator_observes_and_rewards_prompts_as_the_training_env(fb_run: FBRu
         np.testing.assert_allclose(backward, env.backward_observation()[0].numpy(), rtol=0, atol=1e-6)
         action = small_action()
         env.step(action)
+        step = sim.robot.step_count
         sim.step(action[0].double().numpy())
-        scorer.after_step(sim.robot)
+        scorer.after_step(sim.robot, step)
         features = backward_features(terms, sim.state())
         for name, fn in rewards.items():
             expected = env.prompt_reward(name)[0].item()
@@ -240,7 +245,7 @@ def test_evaluator_observes_and_rewards_prompts_as_the_training_env(fb_run: FBRu
     assert np.ptp(seen["crouch"]) > 0, "the comparison must cover a changing state"
 
 
-def test_goal_distance_is_measured_in_b_space(fb_run: FBRun) -> None:
+def test_goal_z_distance_is_measured_in_z_space(fb_run: FBRun) -> None:
     sim = Sim2Sim(fb_run.policy)
     sim.reset()
     params = prompt_params(sim.contract, fb_run.policy, "stand_up", 0.5)
@@ -250,7 +255,7 @@ def test_goal_distance_is_measured_in_b_space(fb_run: FBRun) -> None:
     for z in (at_goal, fb_run.prompts["walk"]["z"]):
         scorer = PromptScorer({**params, "prompt": {**params["prompt"], "z": z}})
         scorer.reset(sim.robot)
-        scorer.after_step(sim.robot)  # scores the robot's current state
+        scorer.after_step(sim.robot, 0)  # scores the robot's current state
         distances.append(scorer.values[-1])
     assert distances[0] < 1e-5, "B(s) of the goal state itself is at distance 0"
     expected = np.linalg.norm(np.array(at_goal) - np.array(fb_run.prompts["walk"]["z"])) / math.sqrt(Z_DIM)
@@ -276,7 +281,7 @@ def test_eval_prompt_cli_writes_reports(fb_run: FBRun, tmp_path: Path, capsys: p
     assert _eval(fb_run.policy, tmp_path / "goal", "--prompt", "stand_up") == 0
     report = json.loads((tmp_path / "goal" / "report.json").read_text())
     assert report["prompt_kind"] == "goal"
-    assert 0.0 <= report["goal_distance_min"] <= report["goal_distance_mean"] <= 2.0
+    assert 0.0 <= report["goal_z_distance_min"] <= report["goal_z_distance_mean"] <= 2.0
     assert isinstance(report["goal_reached"], int) and report["goal_threshold"] == 0.5
     assert (report["time_to_goal_s"] is None) == (report["goal_reached"] == 0)
 
@@ -319,6 +324,7 @@ def test_export_refuses_bad_prompt_files(fb_run: FBRun, tmp_path: Path) -> None:
 SHIPPED_FB = REPO_ROOT / "assets" / "policies" / "fb_quadruped"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("prompt", ["stand_still", "crouch"])
 def test_shipped_fb_policy_reproduces_its_report(prompt: str, tmp_path: Path) -> None:
     """The shipped FB actor, prompted, scores what its eval_report.json says on the hardware-like

@@ -22,10 +22,14 @@ from legged_rl.algos.fb.replay import ReplayBuffer
 from legged_rl.algos.fb.runner import BUFFER_FILE, FBRunner, build_runner
 from legged_rl.checkpoint import load_checkpoint
 from legged_rl.cli import main
-from legged_rl.compose import UserError, compose_config
+from legged_rl.compose import compose_config
+from legged_rl.errors import UserError
 from legged_rl.export.onnx_export import export_run
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
 from legged_rl.train import CONFIG_FILE, make_env, train
+
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
 
 NUM_ENVS, STEPS = 8, 4  # 32 transitions per iteration
 TINY = [

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from legged_rl.compose import UserError, compose_config
+from legged_rl.compose import compose_config
 from legged_rl.config import ObsTerm, PromptConfig
 from legged_rl.envs import observations as obs_terms
+from legged_rl.errors import UserError
 from legged_rl.logging.mcap_log import read_scalars
 from legged_rl.terms import prompts
 from legged_rl.terms.prompts import REWARDS, resolve_prompt, split_features
@@ -47,7 +48,7 @@ def test_fb_tasks_build_and_step_with_policy_and_backward_groups(task: str) -> N
     assert len(cfg.task.prompts) >= 4
     obs = env.get_observations()
     assert {k: obs[k].shape[1] for k in widths} == widths
-    assert "velocity_command" not in [t.name for t in cfg.task.policy_obs]
+    assert "velocity_command" not in [t.name for t in cfg.task.group_terms("policy")]
     gen = torch.Generator().manual_seed(0)
     for _ in range(20):
         obs, reward, done, extras = env.step(0.3 * torch.randn(8, env.num_actions, generator=gen))
@@ -62,7 +63,12 @@ def test_fb_tasks_build_and_step_with_policy_and_backward_groups(task: str) -> N
         r = env.prompt_reward_of(name, obs["backward"])
         fn = resolve_prompt(name, cfg.task.prompts)
         torch.testing.assert_close(
-            r, fn(split_features(obs["backward"].double(), cfg.task.backward_obs, env.backward_widths))
+            r,
+            fn(
+                split_features(
+                    obs["backward"].double(), cfg.task.group_terms("backward"), env.backward_widths
+                )
+            ),
         )
 
 
@@ -239,14 +245,14 @@ def test_bad_prompt_parameters_and_bad_combinations_are_one_line_errors() -> Non
         _one_line_error(lambda p=prompts_cfg: make_env(with_task(cfg, prompts=p)), match)
     both = with_task(cfg, reward_prompt="walk", rewards={"action_rate": -0.01})
     _one_line_error(lambda: make_env(both), "reward alone")
-    velocity = [*cfg.task.policy_obs, ObsTerm(name="velocity_command")]
+    velocity = [*cfg.task.group_terms("policy"), ObsTerm(name="velocity_command")]
     _one_line_error(lambda: make_env(with_task(cfg, policy_obs=velocity)), "reads a velocity command")
 
 
 # ----- a humanoid's hands -----
 def test_hand_height_and_raise_hand_on_the_g1() -> None:
     cfg = fb_config("fb_tiny_quad", "robot=g1_feet", "num_envs=4", "task.hand_sites=[left_palm,right_palm]")
-    backward = [*cfg.task.backward_obs, ObsTerm(name="hand_height")]
+    backward = [*cfg.task.group_terms("backward"), ObsTerm(name="hand_height")]
     raise_left = {"raise_left": PromptConfig(reward="raise_hand", params={"height": 1.0, "hand": 0})}
     env = make_env(with_task(cfg, backward_obs=backward, prompts=raise_left))
     assert env.backward_widths[-1] == 2

@@ -37,7 +37,9 @@ def _drop_base(env: LeggedVectorEnv | LeggedGymEnv, ids: slice) -> None:
 
 def test_single_env_passes_check_env() -> None:
     env = make_gym_env(TASK, seed=3)
-    assert env.legged_env.cfg.task.policy_obs[-1].name == "last_action"  # _last_action relies on it
+    assert (
+        env.legged_env.cfg.task.group_terms("policy")[-1].name == "last_action"
+    )  # _last_action relies on it
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # any gymnasium (or other) warning fails the test
         # The render check is skipped: there are no render modes, and with no spec (not built through
@@ -86,7 +88,7 @@ def test_vector_spaces_and_dtypes() -> None:
 
 
 def test_obs_space_follows_term_clips() -> None:
-    env = _vec("task.policy_obs.0.clip=0.05")  # base_ang_vel, 3 values
+    env = _vec("task.observations.policy.terms.0.clip=0.05")  # base_ang_vel, 3 values
     np.testing.assert_array_equal(env.single_observation_space.high[:3], np.float32(0.05))
     np.testing.assert_array_equal(env.single_observation_space.high[3:], 100.0)
     env.action_space.seed(0)

@@ -15,10 +15,11 @@ from onnx import TensorProto, helper, numpy_helper
 
 from legged_rl.cli import main
 from legged_rl.config import REPO_ROOT
+from legged_rl.contract.motion import validate_motion_params
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import KEY_PREFIX
 from legged_rl.errors import UserError
 from legged_rl.eval import sim2sim
-from legged_rl.eval.contract import KEY_PREFIX, ContractError
-from legged_rl.eval.motion import validate_motion_params
 from legged_rl.eval.policy import load_policy
 from legged_rl.eval.scorers import EffortScorer, Scorer
 from legged_rl.eval.sim2sim import EvalSettings, evaluate, write_report

@@ -74,6 +74,7 @@ def _point_entry_point_at(run: Path, entry_point: str) -> None:
     (run / "config.yaml").write_text(yaml.safe_dump(config))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["export", "resume"])
 def test_run_folder_entry_point_is_refused(
     run_copy: Path, tmp_path: Path, marker_module: tuple[str, Path], command: str
@@ -87,7 +88,7 @@ def test_run_folder_entry_point_is_refused(
 
 
 def test_make_env_takes_the_class_from_the_registry(run_copy: Path, marker_module: tuple[str, Path]) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
     from legged_rl.train import load_run_config, make_env
 
     name, marker = marker_module
@@ -100,6 +101,7 @@ def test_make_env_takes_the_class_from_the_registry(run_copy: Path, marker_modul
 # ----- 2. a contract or a clip header imports no module -----
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["legged_rl.default_model", "legged_rl.target_model"])
 def test_contract_model_package_is_never_imported(
     tiny_run: Path, tmp_path: Path, marker_module: tuple[str, Path], key: str
@@ -112,6 +114,7 @@ def test_contract_model_package_is_never_imported(
     assert not marker.exists()
 
 
+@pytest.mark.slow
 def test_clip_header_package_is_never_imported(tmp_path: Path, marker_module: tuple[str, Path]) -> None:
     name, marker = marker_module
     clip = MotionClip.load(REPO / "assets/motions/g1/deepmimic_walk.npz")
@@ -176,6 +179,7 @@ def test_git_state_outside_a_checkout_records_nothing(tmp_path: Path) -> None:
     assert git_state(tmp_path / "site-packages") == ("unknown", False)
 
 
+@pytest.mark.slow
 def test_code_state_diff_is_opt_in(tmp_path: Path) -> None:
     from conftest import small_config
 
@@ -196,6 +200,7 @@ def test_code_state_diff_is_opt_in(tmp_path: Path) -> None:
 # ----- 4. one training per run folder -----
 
 
+@pytest.mark.slow
 def test_second_training_into_a_running_folder_is_refused(tmp_path: Path) -> None:
     run = tmp_path / "run"
     first = subprocess.Popen(
@@ -233,7 +238,7 @@ def test_second_training_into_a_running_folder_is_refused(tmp_path: Path) -> Non
 
 
 def test_the_lock_is_held_for_the_block_and_released_after(tmp_path: Path) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
 
     run = tmp_path / "run"
     with locked_run_folder(run), pytest.raises(UserError, match="in use"), locked_run_folder(run):
@@ -247,6 +252,7 @@ def test_the_lock_is_held_for_the_block_and_released_after(tmp_path: Path) -> No
     assert not (run / LOCK_FILE).exists()
 
 
+@pytest.mark.slow
 def test_a_run_that_fails_before_starting_leaves_no_folder(tmp_path: Path) -> None:
     run = tmp_path / "never"
     # The env refuses the config once the folder is made and locked.
@@ -258,6 +264,7 @@ def test_a_run_that_fails_before_starting_leaves_no_folder(tmp_path: Path) -> No
 # ----- 6. resume is the typed boolean it is -----
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("word", ["yes", "on", "1"])
 def test_resume_words_resume_the_run_under_its_own_config(tmp_path: Path, word: str) -> None:
     run = tmp_path / "run"
@@ -278,6 +285,7 @@ def test_resume_words_resume_the_run_under_its_own_config(tmp_path: Path, word: 
     assert (run / "model_1.pt").is_file()  # the second iteration (0-based) ran
 
 
+@pytest.mark.slow
 def test_resume_that_is_not_a_boolean(tmp_path: Path) -> None:
     result = run_cli("train", f"run_dir={tmp_path}", "resume=maybe", cwd=tmp_path)
     assert_one_line_error(result, "train", "resume=maybe", "not a boolean")
@@ -286,6 +294,7 @@ def test_resume_that_is_not_a_boolean(tmp_path: Path) -> None:
 # ----- 7. one line, exit 2, nothing left behind -----
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("override", "fragment"),
     [
@@ -301,6 +310,7 @@ def test_bad_numbers_leave_no_run_folder(tmp_path: Path, override: str, fragment
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_plot_garbage_log(tmp_path: Path) -> None:
     run = tmp_path / "run"
     run.mkdir()
@@ -309,6 +319,7 @@ def test_plot_garbage_log(tmp_path: Path) -> None:
     assert sorted(p.name for p in run.iterdir()) == ["train.mcap"]
 
 
+@pytest.mark.slow
 def test_plot_log_without_scalars_leaves_no_folder(tmp_path: Path) -> None:
     from legged_rl.logging.mcap_log import McapLog
 
@@ -319,14 +330,16 @@ def test_plot_log_without_scalars_leaves_no_folder(tmp_path: Path) -> None:
     assert not (run / "plots").exists()
 
 
-def test_plot_out_that_is_a_file(run_copy: Path, tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_plot_out_that_is_a_file(trained_tiny_run: Path, tmp_path: Path) -> None:
     target = tmp_path / "file.txt"
     target.write_text("keep")
-    result = run_cli("plot", run_copy, "--out", target, cwd=tmp_path)
+    result = run_cli("plot", trained_tiny_run, "--out", target, cwd=tmp_path)
     assert_one_line_error(result, "plot", str(target), "is a file")
     assert target.read_text() == "keep"
 
 
+@pytest.mark.slow
 def test_export_out_that_is_a_folder(run_copy: Path, tmp_path: Path) -> None:
     folder = tmp_path / "out"
     folder.mkdir()
@@ -334,6 +347,7 @@ def test_export_out_that_is_a_folder(run_copy: Path, tmp_path: Path) -> None:
     assert list(folder.iterdir()) == [] and not list(tmp_path.glob(".*.tmp"))
 
 
+@pytest.mark.slow
 def test_motion_validate_json_into_a_folder(tmp_path: Path) -> None:
     folder = tmp_path / "reports"
     folder.mkdir()
@@ -418,10 +432,11 @@ def read_only_copy(files: list[Path], folder: Path):
             folder.chmod(0o755)
 
 
+@pytest.mark.slow
 def test_export_into_a_read_only_folder_fails_before_the_work(
     run_copy: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
     from legged_rl.export import onnx_export
 
     def no_work(*args, **kwargs):
@@ -469,16 +484,17 @@ def test_exported_and_shipped_onnx_carry_no_stack_traces(tiny_run: Path) -> None
     assert str(REPO).encode() not in (tiny_run / "policy.onnx").read_bytes()
 
 
-def test_saved_configs_do_not_say_where_the_run_lay(tiny_run: Path, run_copy: Path) -> None:
+def test_saved_configs_do_not_say_where_the_run_lay(trained_tiny_run: Path, tmp_path: Path) -> None:
     from legged_rl.train import load_run_config
 
-    assert yaml.safe_load((tiny_run / "config.yaml").read_text())["run_dir"] == ""
-    (config,) = read_topic(tiny_run / "train.mcap", "/config")
-    assert str(tiny_run) not in str(config)
-    saved = read_topic(tiny_run / "train.mcap", "/checkpoints")
+    assert yaml.safe_load((trained_tiny_run / "config.yaml").read_text())["run_dir"] == ""
+    (config,) = read_topic(trained_tiny_run / "train.mcap", "/config")
+    assert str(trained_tiny_run) not in str(config)
+    saved = read_topic(trained_tiny_run / "train.mcap", "/checkpoints")
     assert saved and all(
-        not Path(m["path"]).is_absolute() and (tiny_run / m["path"]).is_file() for m in saved
+        not Path(m["path"]).is_absolute() and (trained_tiny_run / m["path"]).is_file() for m in saved
     )
+    run_copy = Path(shutil.copytree(trained_tiny_run, tmp_path / "run"))
     assert load_run_config(run_copy).run_dir == str(run_copy)  # a loaded config knows its folder
 
 

@@ -22,6 +22,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import independent_evaluator as ind  # noqa: E402
 
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
+
 EPISODES = 3
 DURATION_S = 3.0
 RTOL = 1e-9

@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from legged_rl.checkpoint import load_checkpoint
 from legged_rl.cli import main
 from legged_rl.logging.mcap_log import McapLog, read_run_scalars, read_scalars, run_segments
@@ -149,6 +151,7 @@ def _check_killed_run(run: Path, segment_start: int, tmp_path: Path) -> int:
     return done
 
 
+@pytest.mark.slow
 def test_sigkilled_training_resumes_from_its_last_checkpoint(tmp_path: Path) -> None:
     rng = random.Random(7)  # the kill delays
     run = tmp_path / "run"

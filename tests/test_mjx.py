@@ -15,6 +15,9 @@ from pathlib import Path
 
 import pytest
 
+# Every test here trains or starts a process: `make test-fast` skips them.
+pytestmark = pytest.mark.slow
+
 PARITY_TARGET = 5e-3  # max |qpos| error over 20 control steps, float64 (issue #3)
 
 
@@ -57,18 +60,18 @@ def test_sharded_over_two_devices_equals_one_device() -> None:
         qpos[:, 7:] += rng.uniform(-0.1, 0.1, (n, 8))  # a different start per env
         ctrls = model.key_ctrl[0] + rng.uniform(-0.3, 0.3, (10, n, 8))
 
-        def run(num_devices, steps):
+        def run(num_devices):  # qpos after the first and the tenth control step; one compile each
             b = MjxBackend(model, n, num_devices=num_devices)
             b.reset_to(np.arange(n), qpos, np.zeros((n, model.nv)))
-            for c in ctrls[:steps]:
+            after = []
+            for c in ctrls:
                 b.set_ctrl(c)
                 b.step(4)
-            return np.asarray(b.qpos), len(b.qpos.sharding.device_set)
+                after.append(np.asarray(b.qpos))
+            return after[0], after[-1], len(b.qpos.sharding.device_set)
 
-        one, d1 = run(1, 1)
-        two, d2 = run(2, 1)
-        one10, _ = run(1, 10)
-        two10, _ = run(2, 10)
+        one, one10, d1 = run(1)
+        two, two10, d2 = run(2)
         print(d1, d2, float(np.abs(one - two).max()), float(np.abs(one10 - two10).max()),
               float(np.abs(one10 - qpos).max()))
         """

@@ -1,4 +1,4 @@
-"""The native (mjbatch) backend: bitwise equal to plain mj_step, live numpy views, reproducible."""
+"""The native (`mujoco.batch`) backend: bitwise equal to plain mj_step, live numpy views, reproducible."""
 
 from __future__ import annotations
 

@@ -67,6 +67,7 @@ def test_each_knob_changes_the_physics(knob: str) -> None:
     assert _spread(KNOBS[knob]) > 1e-4
 
 
+@pytest.mark.slow
 def test_model_randomisation_reaches_mjx() -> None:
     assert _spread(backend="mjx", steps=6) < 1e-9
     assert _spread(KNOBS["added_mass"], KNOBS["friction"], KNOBS["kp"], backend="mjx", steps=6) > 1e-4

@@ -65,7 +65,7 @@ def test_observation_and_step_align_with_training_env(tiny_run: Path) -> None:
         _, _, done, _ = env.step(action)
         sim.step(action[0].double().numpy())
         assert not done.any()
-        # mjbatch is bitwise mj_step and both apply the same PD law: the next state is exact.
+        # `mujoco.batch` is bitwise mj_step and both apply the same PD law: the next state is exact.
         assert np.array_equal(sim.data.qpos, env.qpos[0].numpy())
         assert np.array_equal(sim.data.qvel, env.qvel[0].numpy())
         assert np.array_equal(sim.last_action, env.last_action[0].numpy())
@@ -106,6 +106,7 @@ def test_evaluator_is_deterministic_and_logs(tiny_run: Path, tmp_path: Path) -> 
     assert other["per_episode"] != first["per_episode"]
 
 
+@pytest.mark.slow
 def test_evaluator_imports_no_torch() -> None:
     code = "import sys, legged_rl.eval.sim2sim; assert 'torch' not in sys.modules, 'torch was imported'"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -256,7 +257,8 @@ class _FakePolicy:
         self.events.append(f"observe {state}")
         return state
 
-    def act(self, obs):
+    def act(self, obs, step):
+        self.events.append(f"act {step}")
         return obs
 
 
@@ -276,11 +278,11 @@ class _Recorder(Scorer):
     def __init__(self, events: list) -> None:
         self.events = events
 
-    def before_step(self, robot, policy) -> None:
-        self.events.append("before")
+    def before_step(self, robot, policy, step) -> None:
+        self.events.append(f"before {step}")
 
-    def after_step(self, robot) -> None:
-        self.events.append("after")
+    def after_step(self, robot, step) -> None:
+        self.events.append(f"after {step}")
 
     def score(self, episode) -> dict:
         return {"steps": episode.steps, "outcome": episode.outcome}
@@ -296,10 +298,10 @@ def test_rollout_runs_each_step_in_order_and_ends_episodes_three_ways() -> None:
     assert events == [
         "robot.reset",
         "policy.reset",
-        *["command 0", "observe 0", "before", "step 0", "after"],
-        *["command 1", "observe 1", "before", "step 1", "after", "push"],
-        *["command 2", "observe 2", "before", "step 2", "after"],
-    ]
+        *["command 0", "observe 0", "act 0", "before 0", "step 0", "after 0"],
+        *["command 1", "observe 1", "act 1", "before 1", "step 1", "after 1", "push"],
+        *["command 2", "observe 2", "act 2", "before 2", "step 2", "after 2"],
+    ]  # every hook of step t is given the one index t (and the robot's clock reads t before it)
     assert (episode.outcome, episode.steps, episode.pushes, episode.survival_time_s) == ("timeout", 3, 1, 1.5)
     assert episode.metrics == {"steps": 3, "outcome": "timeout"}
 

@@ -130,6 +130,7 @@ def test_pretrained_policies_are_shipped() -> None:
     assert SHIPPED, f"no */policy.onnx under {POLICIES}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", VELOCITY_SHIPPED, ids=[p.parent.name for p in VELOCITY_SHIPPED])
 def test_shipped_policy_succeeds_on_its_target(policy: Path, tmp_path: Path) -> None:
     contract = load_policy(policy)[1]

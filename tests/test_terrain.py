@@ -373,6 +373,7 @@ def test_native_collision_matches_height_at() -> None:
     _check_landing(m, grid, drops, d.xpos.copy(), con_pos, tol=0.01)
 
 
+@pytest.mark.slow
 def test_mjx_collision_matches_height_at() -> None:
     """MJX (mujoco-mjx 3.14) collides height fields with spheres, capsules, boxes and meshes (not
     cylinders or ellipsoids); this checks spheres and a box, the shapes robot feet use."""

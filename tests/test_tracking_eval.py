@@ -15,7 +15,7 @@ from test_tracking_task import synthetic_clip
 from legged_rl.cli import main
 from legged_rl.compose import compose_config
 from legged_rl.config import ObsTerm, RandomizationConfig
-from legged_rl.eval.contract import ContractError
+from legged_rl.contract.rules import ContractError
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule
 from legged_rl.eval.sim2sim import EvalSettings, Sim2Sim, evaluate
@@ -56,7 +56,7 @@ def tracker(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "progress=false",
         ]
     )
-    cfg.task.policy_obs = [ObsTerm(name=n, scale=1.0) for n in TRACKER_TERMS]
+    cfg.task.observations["policy"].terms = [ObsTerm(name=n, scale=1.0) for n in TRACKER_TERMS]
     train(cfg)
     export_run(run)
     return run
@@ -66,6 +66,7 @@ def test_every_shared_term_is_covered_by_a_lockstep_test() -> None:
     assert set(TERMS) <= set(TRACKER_TERMS) | VELOCITY_LOCKSTEP_TERMS
 
 
+@pytest.mark.slow
 def test_tracker_observation_and_step_align_with_the_training_env(tracker: Path) -> None:
     cfg = load_run_config(tracker)
     cfg.task.motion.start = "uniform"
@@ -107,6 +108,7 @@ def test_tracker_observation_and_step_align_with_the_training_env(tracker: Path)
         np.testing.assert_allclose(obs_sim, obs_env, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_eval_of_a_tracker_reports_success_and_mpjpe_and_is_seeded(tracker: Path, tmp_path: Path) -> None:
     settings = EvalSettings(seed=4, episodes=2, video=False)
     first = evaluate(tracker / "policy.onnx", tmp_path / "a", settings=settings)
@@ -130,6 +132,7 @@ def test_eval_of_a_tracker_reports_success_and_mpjpe_and_is_seeded(tracker: Path
     assert saved["mpjpe_anchor_mm"] == first["mpjpe_anchor_mm"]
 
 
+@pytest.mark.slow
 def test_the_exported_tracker_carries_its_whole_reference(tracker: Path) -> None:
     sim = Sim2Sim(tracker / "policy.onnx")
     params = sim.contract.command_params
@@ -165,6 +168,7 @@ def test_a_motion_block_with_a_broken_reference_is_refused() -> None:
         validate(good)
 
 
+@pytest.mark.slow
 def test_eval_cli_on_a_tracker_writes_a_json_report(tracker: Path, tmp_path: Path) -> None:
     out = tmp_path / "cli"
     assert (
@@ -174,6 +178,7 @@ def test_eval_cli_on_a_tracker_writes_a_json_report(tracker: Path, tmp_path: Pat
     assert "success" in report and "mpjpe_anchor_mm" in report
 
 
+@pytest.mark.slow
 def test_eval_motion_override_tracks_another_clip(tracker: Path, tmp_path: Path) -> None:
     other = synthetic_clip(tmp_path / "short.npz", seconds=2.0)
     report = evaluate(

@@ -1,8 +1,10 @@
-"""Tracking terms (tasks/tracking/mdp.py) and the armature PD rule, against hand-computed numbers."""
+"""Tracking terms (tasks/tracking/mdp.py, and the registered reward and termination terms built on it)
+and the armature PD rule, against hand-computed numbers."""
 
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -161,17 +163,6 @@ def test_rewards_against_hand_numbers():
     )
 
 
-def test_penalties_against_hand_numbers():
-    assert mdp.action_rate_l2(t([[1.0, 2.0, 0.5]]), t([[0.0, 0.0, 0.5]])).item() == 5.0
-    lower, upper = mdp.soft_joint_limits(t([-1.0, 0.0]), t([3.0, 1.0]), factor=0.9)
-    np.testing.assert_allclose(lower.numpy(), [-0.8, 0.05])
-    np.testing.assert_allclose(upper.numpy(), [2.8, 0.95])
-    # 0.2 above, 0.5 below, one inside: 0.7 rad summed; a second env inside both limits: 0.
-    q = t([[1.2, -1.5, 0.3], [0.0, 0.0, 0.0]])
-    penalty = mdp.joint_limit_penalty(q, t([-1.0, -1.0, -1.0]), t([1.0, 1.0, 1.0]))
-    np.testing.assert_allclose(penalty.numpy(), [0.7, 0.0], atol=1e-12)
-
-
 # ---- terminations -----------------------------------------------------------------------------------
 
 EPS = 1e-6
@@ -212,24 +203,6 @@ def test_end_effector_height_termination_at_threshold():
 # ---- observations -----------------------------------------------------------------------------------
 
 
-def test_anchor_observations_in_the_robot_anchor_frame():
-    robot_pos, robot_quat = t([[1.0, 2.0, 0.8]]), YAW90[None]  # robot faces +y
-    ref_pos = robot_pos + t([1.0, 0.0, 0.0])  # one metre along world +x = to the robot's right
-    np.testing.assert_allclose(
-        mdp.anchor_pos_in_robot_anchor_frame(ref_pos, robot_pos, robot_quat).numpy(),
-        [[0.0, -1.0, 0.0]],
-        atol=1e-12,
-    )
-    np.testing.assert_allclose(
-        mdp.anchor_ori_in_robot_anchor_frame(robot_quat, robot_quat).numpy(), [[1, 0, 0, 1, 0, 0]], atol=1e-12
-    )
-    # Reference turned a further 90° about z: R = [[0, -1, 0], [1, 0, 0], [0, 0, 1]], first two columns.
-    ref_quat = mdp.quat_mul(YAW90, robot_quat[0])[None]
-    np.testing.assert_allclose(
-        mdp.anchor_ori_in_robot_anchor_frame(ref_quat, robot_quat).numpy(), [[0, -1, 1, 0, 0, 0]], atol=1e-12
-    )
-
-
 def test_body_observations_in_the_robot_anchor_frame():
     anchor_pos, anchor_quat = t([[0.0, 0.0, 1.0]]), YAW90[None]
     body_pos = t([[[0.0, 0.0, 1.0], [0.0, 0.5, 0.5]]])
@@ -241,6 +214,130 @@ def test_body_observations_in_the_robot_anchor_frame():
     assert ori.shape == (1, 12)
     # Body 0 = the anchor: identity. Body 1: 90° about x, R = [[1, 0, 0], [0, 0, -1], [0, 1, 0]].
     np.testing.assert_allclose(ori.numpy(), [[1, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 1]], atol=1e-12)
+
+
+# ---- the registered terms of tasks/tracking/rewards.py and terminations.py -------------------------
+# Built through the registry as the env builds them, on a stand-in TrackingTask holding what they
+# read: the reference (`commands`) and the robot's tracked bodies, anchor first.
+
+HALF = math.sqrt(0.5)
+
+
+def _tracker(ref_pos, ref_quat, pos, quat, **fields) -> SimpleNamespace:
+    from tasks.tracking.tracking import TrackingTask
+
+    task = SimpleNamespace(
+        anchor_pos_sigma_m=0.3,
+        anchor_ori_sigma_rad=0.4,
+        body_pos_sigma_m=0.3,
+        body_ori_sigma_rad=0.4,
+        body_lin_vel_sigma=1.0,
+        body_ang_vel_sigma=3.14,
+        anchor_height_limit_m=0.25,
+        anchor_gravity_limit=0.8,
+        end_effector_height_limit_m=0.25,
+    )
+    ref_pos, ref_quat = t(ref_pos), t(ref_quat)
+    commands = SimpleNamespace(
+        kind="motion",
+        ref_body_pos_w=ref_pos,
+        ref_body_quat_w=ref_quat,
+        ref_anchor_pos_w=ref_pos[:, 0],
+        ref_anchor_quat_w=ref_quat[:, 0],
+    )
+    env = SimpleNamespace(task_cfg=task, commands=commands, body_pos_w=t(pos), body_quat_w=t(quat), **fields)
+    env.num_envs = len(env.body_pos_w)
+    env.body_targets = lambda: TrackingTask.body_targets(env)  # the task's own re-anchoring
+    return env
+
+
+def bind(name: str, env, **params):
+    from legged_rl.terms.registry import REWARDS
+
+    return REWARDS.terms[name].bind(env, params, f"task.rewards.{name}")
+
+
+def bind_termination(name: str, env, **params):
+    from legged_rl.terms.registry import TERMINATIONS
+
+    return TERMINATIONS.terms[name].bind(env, params, f"task.terminations.{name}")
+
+
+ID = [1.0, 0.0, 0.0, 0.0]
+
+
+def test_tracking_reward_anchor_terms_compare_world_poses():
+    # The robot's anchor 0.1 m off the reference's along y, and turned 90° about z from it.
+    env = _tracker([[[0.0, 0.1, 0.8]]], [[[HALF, 0.0, 0.0, HALF]]], [[[0.0, 0.0, 0.8]]], [[ID]])
+    assert bind("motion_anchor_pos", env)(env).item() == pytest.approx(math.exp(-0.01 / 0.09))
+    assert bind("motion_anchor_pos", env, sigma=0.1)(env).item() == pytest.approx(math.exp(-1.0))
+    assert bind("motion_anchor_ori", env)(env).item() == pytest.approx(math.exp(-((math.pi / 2) ** 2) / 0.16))
+    assert bind("motion_anchor_ori", env, sigma=math.pi / 2)(env).item() == pytest.approx(math.exp(-1.0))
+
+
+def test_tracking_reward_body_pose_terms_ignore_the_robots_xy_and_heading():
+    # The reference stands 3 m away along x and 1 m along y, turned 90° about z; relative to its
+    # anchor, its second body is 0.1 m lower than the robot's and turned a further 90° about x.
+    # Re-anchored at the robot (xy and heading removed), only those two errors are left:
+    # positions: (0 + 0.1^2) / 2 bodies; orientations: (0 + (pi/2)^2) / 2.
+    # Reference quaternions by hand: yaw 90 = (h, 0, 0, h); yaw 90 then roll 90 = (1/2, 1/2, 1/2, 1/2).
+    env = _tracker(
+        ref_pos=[[[3.0, 1.0, 1.0], [3.0, 1.2, 0.4]]],  # the robot's (0.2, 0, -0.5) offset turned by 90°
+        ref_quat=[[[HALF, 0.0, 0.0, HALF], [0.5, 0.5, 0.5, 0.5]]],
+        pos=[[[0.0, 0.0, 1.0], [0.2, 0.0, 0.5]]],
+        quat=[[ID, ID]],
+    )
+    assert bind("motion_body_pos", env)(env).item() == pytest.approx(math.exp(-0.005 / 0.09))
+    assert bind("motion_body_pos", env, sigma=0.05)(env).item() == pytest.approx(math.exp(-2.0))
+    want = math.exp(-((math.pi / 2) ** 2) / 2 / 0.16)
+    assert bind("motion_body_ori", env)(env).item() == pytest.approx(want, rel=1e-9)
+
+
+def test_tracking_reward_body_velocity_terms_read_the_reference_at_each_envs_frame():
+    # A two-frame clip of two bodies; env 0 is at frame 1, env 1 at frame 0.
+    lin = torch.zeros(2, 2, 3, dtype=F64)
+    lin[1, 0] = t([1.0, 0.0, 0.0])  # frame 1: body 0 moves at 1 m/s
+    ang = torch.zeros(2, 2, 3, dtype=F64)
+    ang[1, 1] = t([0.0, 0.0, 3.14])  # frame 1: body 1 spins at 3.14 rad/s
+    zeros = torch.zeros(2, 2, 3, dtype=F64)
+    env = _tracker(
+        zeros.tolist(),
+        [[ID, ID]] * 2,
+        zeros.tolist(),
+        [[ID, ID]] * 2,
+        body_lin_vel_w=zeros,
+        body_ang_vel_w=zeros,
+    )
+    env.commands.body_lin_vel, env.commands.body_ang_vel = lin, ang
+    env.commands.frame = torch.tensor([1, 0])
+    # env 0: mean over 2 bodies of |v_ref - v|^2 = 1 / 2, sigma 1 -> exp(-0.5); env 1: no error.
+    assert bind("motion_body_lin_vel", env)(env).tolist() == pytest.approx([math.exp(-0.5), 1.0])
+    # env 0: 3.14^2 / 2 over sigma^2 = 3.14^2 -> exp(-0.5); sigma 1.57 (params) -> exp(-2).
+    assert bind("motion_body_ang_vel", env)(env).tolist() == pytest.approx([math.exp(-0.5), 1.0])
+    assert bind("motion_body_ang_vel", env, sigma=1.57)(env).tolist() == pytest.approx([math.exp(-2.0), 1.0])
+
+
+def test_tracking_termination_terms_fire_past_the_tasks_limits():
+    # env 0 tracks; env 1's anchor is 0.3 m low; env 2's anchor lies on its side (gravity z 0 vs -1);
+    # env 3's second body (an end effector) is 0.3 m high.
+    side = [HALF, HALF, 0.0, 0.0]
+    env = _tracker(
+        ref_pos=[[[0.0, 0.0, 1.0], [0.0, 0.0, 0.1]]] * 4,
+        ref_quat=[[ID, ID]] * 4,
+        pos=[
+            [[0.0, 0.0, 1.0], [0.0, 0.0, 0.1]],
+            [[0.0, 0.0, 0.7], [0.0, 0.0, 0.1]],
+            [[0.0, 0.0, 1.0], [0.0, 0.0, 0.1]],
+            [[0.0, 0.0, 1.0], [0.0, 0.0, 0.4]],
+        ],
+        quat=[[ID, ID], [ID, ID], [side, ID], [ID, ID]],
+        end_effector_idx=torch.tensor([1]),
+    )
+    assert bind_termination("anchor_height_error", env)(env).tolist() == [False, True, False, False]
+    assert bind_termination("anchor_ori_error", env)(env).tolist() == [False, False, True, False]
+    assert bind_termination("end_effector_height_error", env)(env).tolist() == [False, False, False, True]
+    env.end_effector_idx = torch.tensor([], dtype=torch.long)  # no end effectors: never
+    assert bind_termination("end_effector_height_error", env)(env).tolist() == [False] * 4
 
 
 # ---- the armature PD rule and the G1 tracking config --------------------------------------------------

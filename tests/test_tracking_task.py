@@ -94,6 +94,7 @@ def test_failures_feed_the_adaptive_sampler(clip_path: Path) -> None:
     assert changed, "the sampler's statistics did not change after failed episodes"
 
 
+@pytest.mark.slow
 def test_short_tracking_training_raises_the_tracking_reward(clip_path: Path, tmp_path: Path) -> None:
     run = tmp_path / "run"
     train(
@@ -112,6 +113,7 @@ def test_short_tracking_training_raises_the_tracking_reward(clip_path: Path, tmp
     assert last > 1.3 * first, f"body-position tracking reward went {first:.4f} -> {last:.4f}"
 
 
+@pytest.mark.slow
 def test_resume_keeps_the_adaptive_samplers_failure_statistics(clip_path: Path, tmp_path: Path) -> None:
     from legged_rl.train import Runner, latest_checkpoint, load_run_config, rsl_rl_config
 

@@ -20,6 +20,7 @@ def _optimizer_tensors(state: dict) -> list[torch.Tensor]:
     return [t for s in state["state"].values() for t in s.values() if isinstance(t, torch.Tensor)]
 
 
+@pytest.mark.slow
 def test_resume_continues_iterations_optimizer_and_logs(tmp_path: Path) -> None:
     run = tmp_path / "run"
     base = ["algo.num_steps_per_env=4", "algo.save_interval=1", f"run_dir={run}"]
@@ -102,6 +103,7 @@ def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path) -> None:
     assert json.loads((run / "eval" / "report.json").read_text()) == report
 
 
+@pytest.mark.slow
 def test_init_from_starts_a_fresh_run_from_another_runs_weights(tmp_path: Path) -> None:
     base = ["max_iterations=1", "algo.num_steps_per_env=4", "algo.save_interval=1"]
     source = tmp_path / "flat"
@@ -131,7 +133,7 @@ def test_init_from_starts_a_fresh_run_from_another_runs_weights(tmp_path: Path) 
     ],
 )
 def test_init_from_bad_input_is_one_line(tmp_path: Path, overrides: list[str], message: str) -> None:
-    from legged_rl.compose import UserError
+    from legged_rl.errors import UserError
 
     with pytest.raises(UserError, match=message):
         train(small_config("max_iterations=1", f"run_dir={tmp_path / 'r'}", *overrides))

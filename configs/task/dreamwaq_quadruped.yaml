@@ -10,6 +10,9 @@ defaults:
 name: dreamwaq_quadruped
 entry_point: tasks.locomotion.velocity:VelocityTask
 description: DreamWaq - blind quadruped over rough terrain with a β-VAE velocity/context estimator on a 5-frame history
-history_length: 5
-estimator_obs:
-  - {name: base_lin_vel, scale: 1.0}
+observations:
+  policy:
+    history_length: 5
+  estimator_target:
+    terms:
+      - {name: base_lin_vel, scale: 1.0}

@@ -15,33 +15,42 @@ episode_length_s: 10.0
 # an FB policy has no history to estimate it from. On hardware a state estimator (DreamWaq's, or
 # leg odometry) would supply it; hence a privileged policy.
 privileged_policy: true
-policy_obs:
-  - {name: base_lin_vel, scale: 2.0, noise: 0.05}
-  - {name: base_ang_vel, scale: 0.25, noise: 0.1}
-  - {name: projected_gravity, scale: 1.0, noise: 0.02}
-  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
-  - {name: joint_vel, scale: 0.05, noise: 0.5}
-  - {name: last_action, scale: 1.0}
-# FB learns no critic of its own; a PPO baseline (task.reward_prompt) uses this one.
-critic_obs:
-  - {name: base_lin_vel, scale: 2.0}
-  - {name: base_ang_vel, scale: 0.25}
-  - {name: projected_gravity, scale: 1.0}
-  - {name: base_height, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 0.05}
-  - {name: last_action, scale: 1.0}
-  - {name: foot_contact, scale: 1.0}
-  - {name: friction_scale, scale: 1.0}
-  - {name: added_mass, scale: 1.0}
-# What B reads and the prompt rewards are computed from (legged_rl/terms/prompts.py), noise-free.
-backward_obs:
-  - {name: base_lin_vel, scale: 1.0}
-  - {name: base_ang_vel, scale: 1.0}
-  - {name: projected_gravity, scale: 1.0}
-  - {name: base_height, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 0.05}
+observations:
+  policy:
+    noise: true
+    terms:
+      - {name: base_lin_vel, scale: 2.0, noise: 0.05}
+      - {name: base_ang_vel, scale: 0.25, noise: 0.1}
+      - {name: projected_gravity, scale: 1.0, noise: 0.02}
+      - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+      - {name: joint_vel, scale: 0.05, noise: 0.5}
+      - {name: last_action, scale: 1.0}
+  # FB learns no critic of its own; a PPO baseline (task.reward_prompt) uses this one.
+  critic:
+    terms:
+      - {name: base_lin_vel, scale: 2.0}
+      - {name: base_ang_vel, scale: 0.25}
+      - {name: projected_gravity, scale: 1.0}
+      - {name: base_height, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 0.05}
+      - {name: last_action, scale: 1.0}
+      - {name: foot_contact, scale: 1.0}
+      - {name: friction_scale, scale: 1.0}
+      - {name: added_mass, scale: 1.0}
+  # What B reads and the prompt rewards are computed from (legged_rl/terms/prompts.py), noise-free.
+  backward:
+    terms:
+      - {name: base_lin_vel, scale: 1.0}
+      - {name: base_ang_vel, scale: 1.0}
+      - {name: projected_gravity, scale: 1.0}
+      - {name: base_height, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 0.05}
+# Registered terms (legged_rl/terms/registry.py): rewards are `name: weight` or
+# `name: {weight: W, params: {...}}`; any termination that fires ends the episode (time-outs don't).
+terminations:
+  fall: {}  # base below robot.min_base_height_m or tilted past robot.max_tilt_rad
 rewards: {}
 prompts:
   stand_still: {reward: stand_still}

@@ -14,35 +14,44 @@ episode_length_s: 10.0
 # Privileged, like fb_quadruped: the walk and turn prompts are defined on the base velocity and an
 # FB policy has no history to estimate it from (a state estimator would supply it on hardware).
 privileged_policy: true
-policy_obs:
-  - {name: base_lin_vel, scale: 2.0, noise: 0.05}
-  - {name: base_ang_vel, scale: 0.25, noise: 0.1}
-  - {name: projected_gravity, scale: 1.0, noise: 0.02}
-  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
-  - {name: joint_vel, scale: 0.05, noise: 0.5}
-  - {name: last_action, scale: 1.0}
-critic_obs:
-  - {name: base_lin_vel, scale: 2.0}
-  - {name: base_ang_vel, scale: 0.25}
-  - {name: projected_gravity, scale: 1.0}
-  - {name: base_height, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 0.05}
-  - {name: last_action, scale: 1.0}
-# What B and the discriminator read, what expert clips are encoded into, and what prompt rewards are
-# computed from: noise-free.
-backward_obs:
-  - {name: base_lin_vel, scale: 1.0}
-  - {name: base_ang_vel, scale: 1.0}
-  - {name: projected_gravity, scale: 1.0}
-  - {name: base_height, scale: 1.0}
-  - {name: hand_height, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 0.05}
+observations:
+  policy:
+    noise: true
+    terms:
+      - {name: base_lin_vel, scale: 2.0, noise: 0.05}
+      - {name: base_ang_vel, scale: 0.25, noise: 0.1}
+      - {name: projected_gravity, scale: 1.0, noise: 0.02}
+      - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+      - {name: joint_vel, scale: 0.05, noise: 0.5}
+      - {name: last_action, scale: 1.0}
+  critic:
+    terms:
+      - {name: base_lin_vel, scale: 2.0}
+      - {name: base_ang_vel, scale: 0.25}
+      - {name: projected_gravity, scale: 1.0}
+      - {name: base_height, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 0.05}
+      - {name: last_action, scale: 1.0}
+  # What B and the discriminator read, what expert clips are encoded into, and what prompt rewards are
+  # computed from: noise-free.
+  backward:
+    terms:
+      - {name: base_lin_vel, scale: 1.0}
+      - {name: base_ang_vel, scale: 1.0}
+      - {name: projected_gravity, scale: 1.0}
+      - {name: base_height, scale: 1.0}
+      - {name: hand_height, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 0.05}
 hand_sites: [left_palm, right_palm]
 # Not a task reward: BFM-Zero's reward shaping, the same for every prompt. An auxiliary critic
 # learns the value of these regularisers (algo.aux) and the actor adds it to the FB and discriminator
 # values: falling costs 2 per fall (weight x control dt), leaving the soft joint range a little.
+# Registered terms (legged_rl/terms/registry.py): rewards are `name: weight` or
+# `name: {weight: W, params: {...}}`; any termination that fires ends the episode (time-outs don't).
+terminations:
+  fall: {}  # base below robot.min_base_height_m or tilted past robot.max_tilt_rad
 rewards:
   termination: -100.0
   joint_limits: -1.0

@@ -20,24 +20,34 @@ motion:
                left_shoulder_roll_link, left_elbow_link, left_wrist_yaw_link,
                right_shoulder_roll_link, right_elbow_link, right_wrist_yaw_link]
   end_effector_bodies: [left_ankle_roll_link, right_ankle_roll_link, left_wrist_yaw_link, right_wrist_yaw_link]
-policy_obs:
-  - {name: motion_command, scale: 1.0}
-  - {name: motion_anchor_ori_b, scale: 1.0}
-  - {name: base_ang_vel, scale: 1.0, noise: 0.2}
-  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
-  - {name: joint_vel, scale: 1.0, noise: 0.5}
-  - {name: last_action, scale: 1.0}
-critic_obs:
-  - {name: motion_command, scale: 1.0}
-  - {name: motion_anchor_pos_b, scale: 1.0}
-  - {name: motion_anchor_ori_b, scale: 1.0}
-  - {name: robot_body_pos_b, scale: 1.0}
-  - {name: robot_body_ori_b, scale: 1.0}
-  - {name: base_lin_vel, scale: 1.0}
-  - {name: base_ang_vel, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 1.0}
-  - {name: last_action, scale: 1.0}
+observations:
+  policy:
+    noise: true
+    terms:
+      - {name: motion_command, scale: 1.0}
+      - {name: motion_anchor_ori_b, scale: 1.0}
+      - {name: base_ang_vel, scale: 1.0, noise: 0.2}
+      - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+      - {name: joint_vel, scale: 1.0, noise: 0.5}
+      - {name: last_action, scale: 1.0}
+  critic:
+    terms:
+      - {name: motion_command, scale: 1.0}
+      - {name: motion_anchor_pos_b, scale: 1.0}
+      - {name: motion_anchor_ori_b, scale: 1.0}
+      - {name: robot_body_pos_b, scale: 1.0}
+      - {name: robot_body_ori_b, scale: 1.0}
+      - {name: base_lin_vel, scale: 1.0}
+      - {name: base_ang_vel, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 1.0}
+      - {name: last_action, scale: 1.0}
+# Registered terms (legged_rl/terms/registry.py): rewards are `name: weight` or
+# `name: {weight: W, params: {...}}`; any termination that fires ends the episode (time-outs don't).
+terminations:  # BeyondMimic's tracking failures, at the task's *_limit knobs (TrackingTaskConfig)
+  anchor_height_error: {}
+  anchor_ori_error: {}
+  end_effector_height_error: {}
 rewards:
   motion_anchor_pos: 0.5
   motion_anchor_ori: 0.5

@@ -21,26 +21,34 @@ success_command_ranges:
   lin_vel_x: [-1.0, 1.0]
   lin_vel_y: [-0.3, 0.3]
   ang_vel_yaw: [-1.0, 1.0]
-policy_obs:
-  - {name: base_ang_vel, scale: 0.25, noise: 0.2}
-  - {name: projected_gravity, scale: 1.0, noise: 0.05}
-  - {name: velocity_command, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
-  - {name: joint_vel, scale: 0.05, noise: 1.5}
-  - {name: last_action, scale: 1.0}
-critic_obs:
-  - {name: base_lin_vel, scale: 2.0}
-  - {name: base_ang_vel, scale: 0.25}
-  - {name: projected_gravity, scale: 1.0}
-  - {name: velocity_command, scale: 1.0}
-  - {name: joint_pos_rel, scale: 1.0}
-  - {name: joint_vel, scale: 0.05}
-  - {name: last_action, scale: 1.0}
-  - {name: foot_contact, scale: 1.0}
-  - {name: base_height, scale: 1.0}
-  - {name: friction_scale, scale: 1.0}
-  - {name: added_mass, scale: 1.0}
-  - {name: motor_strength, scale: 1.0}
+observations:
+  policy:
+    noise: true
+    terms:
+      - {name: base_ang_vel, scale: 0.25, noise: 0.2}
+      - {name: projected_gravity, scale: 1.0, noise: 0.05}
+      - {name: velocity_command, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0, noise: 0.01}
+      - {name: joint_vel, scale: 0.05, noise: 1.5}
+      - {name: last_action, scale: 1.0}
+  critic:
+    terms:
+      - {name: base_lin_vel, scale: 2.0}
+      - {name: base_ang_vel, scale: 0.25}
+      - {name: projected_gravity, scale: 1.0}
+      - {name: velocity_command, scale: 1.0}
+      - {name: joint_pos_rel, scale: 1.0}
+      - {name: joint_vel, scale: 0.05}
+      - {name: last_action, scale: 1.0}
+      - {name: foot_contact, scale: 1.0}
+      - {name: base_height, scale: 1.0}
+      - {name: friction_scale, scale: 1.0}
+      - {name: added_mass, scale: 1.0}
+      - {name: motor_strength, scale: 1.0}
+# Registered terms (legged_rl/terms/registry.py): rewards are `name: weight` or
+# `name: {weight: W, params: {...}}`; any termination that fires ends the episode (time-outs don't).
+terminations:
+  fall: {}  # base below robot.min_base_height_m or tilted past robot.max_tilt_rad
 rewards:
   track_lin_vel_xy: 1.5
   track_ang_vel_z: 0.75

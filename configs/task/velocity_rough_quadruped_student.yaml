@@ -10,4 +10,6 @@ defaults:
 name: velocity_rough_quadruped_student
 entry_point: tasks.locomotion.velocity:VelocityTask
 description: Blind student - rough-terrain quadruped distilled (DAgger) from the privileged teacher on a 5-frame history
-history_length: 5
+observations:
+  policy:
+    history_length: 5

@@ -1,4 +1,4 @@
-"""Throughput, side by side: raw mjbatch stepping, mujoco.rollout, the native env, the MJX env and PPO.
+"""Throughput, side by side: raw `mujoco.batch` stepping, mujoco.rollout, the native env, the MJX env and PPO.
 
 Every rate is in physics steps per second (env steps x substeps, summed over envs), so the ratios
 compare like with like: native/raw is the cost of the env's Python/torch work around the physics,
@@ -34,13 +34,14 @@ from typing import Any, TypeVar
 import mujoco
 import numpy as np
 import torch
-from mjbatch import Batch
 from mujoco import rollout
+from mujoco.batch import Batch
 
 from legged_rl.atomic import atomic_write_json
-from legged_rl.compose import UserError, compose_config, one_line
+from legged_rl.compose import compose_config
 from legged_rl.config import TrainConfig
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.errors import UserError, one_line
 from legged_rl.train import Runner, make_env, rsl_rl_config
 
 ROBOT_TASKS = {"tiny_quad": "velocity_flat_tiny_quad", "g1_feet": "velocity_flat_g1"}
@@ -113,10 +114,11 @@ def default_ctrl(env: LeggedEnv) -> np.ndarray:
 
 
 def raw_rollout_sps(env: LeggedEnv, seconds: float) -> float:
-    """mjbatch alone on the env's compiled model and start state: `step(nstep=substeps)` back to back."""
+    """`mujoco.batch` alone on the env's compiled model and start state: `step(nstep=substeps)`
+    back to back."""
     substeps = env.robot_cfg.decimation
     # A batch of its own (threads = cores), so the env's state and warning counters stay untouched.
-    batch = Batch(env.model, env.num_envs, num_threads=os.cpu_count() or 1)
+    batch = Batch(env.model, env.num_envs, nthread=os.cpu_count() or 1)
     batch.bind("qpos")[:] = env.qpos.numpy()
     batch.bind("qvel")[:] = env.qvel.numpy()
     batch.bind("ctrl")[:] = default_ctrl(env)
@@ -199,7 +201,7 @@ def ppo_sps(env: LeggedEnv, seconds: float, min_iterations: int = 1) -> tuple[fl
 
 # ----- the parts, each in a child process -----
 def native_part(robot: str, num_envs: int, seconds: float) -> tuple[dict, list[str]]:
-    """Raw mjbatch, mujoco.rollout and the native env, in that order, on one env's model and state."""
+    """Raw `mujoco.batch`, mujoco.rollout and the native env, in that order, on one env's model and state."""
     notes: list[str] = []
     env = _attempt("env", notes, lambda: make_env(env_config(robot, num_envs)))
     if env is None:
@@ -333,7 +335,7 @@ def machine_info() -> dict:
     return {
         "cpu_model": _read_first("/proc/cpuinfo", "model name") or platform.processor(),
         "cores": os.cpu_count(),
-        # torch's intra-op pool shares the cores with mjbatch's; on a loaded machine this matters.
+        # torch's intra-op pool shares the cores with `mujoco.batch`'s; on a loaded machine this matters.
         "torch_threads": torch.get_num_threads(),
         "omp_wait_policy": child_env()["OMP_WAIT_POLICY"],
         "memory_gib": round(int(memory_kib.split()[0]) / 2**20, 1) if memory_kib else None,
@@ -342,7 +344,6 @@ def machine_info() -> dict:
         "platform": platform.platform(),
         "python": platform.python_version(),
         "mujoco": _version("mujoco"),
-        "mjbatch": _version("mjbatch"),
         "mujoco_mjx": _version("mujoco-mjx"),
         "jax": _version("jax"),
         "torch": _version("torch"),

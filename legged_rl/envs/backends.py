@@ -6,12 +6,14 @@ The env core sees only `BackendViews`: torch tensors over the backend's arrays, 
 
 from __future__ import annotations
 
+import warnings
+
 import mujoco
 import numpy as np
 import torch
 
-from legged_rl.compose import UserError
 from legged_rl.config import BackendConfig
+from legged_rl.errors import UserError
 
 BACKENDS = ("native", "mjx")
 VIEW_FIELDS = ("qpos", "qvel", "actuator_force", "sensordata")
@@ -34,6 +36,12 @@ def make_backend(cfg: BackendConfig, model: mujoco.MjModel, num_envs: int):
 def to_torch(array) -> torch.Tensor:
     """A float64 torch tensor over a numpy or JAX array, zero-copy where the layout allows."""
     if isinstance(array, np.ndarray):
+        if not array.flags.writeable:
+            # mujoco.batch's derived fields (sensordata, actuator_force) are read-only outputs;
+            # the tensor over them is read-only by convention too, so torch's warning is noise.
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "The given NumPy array is not writable", UserWarning)
+                return torch.from_numpy(array)
         return torch.from_numpy(array)
     if len(array.sharding.device_set) > 1:  # a sharded JAX array has no single buffer to share
         tensor = torch.from_numpy(np.array(array))

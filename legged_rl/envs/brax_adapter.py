@@ -2,8 +2,9 @@
 
 Brax jits the whole training step, so everything here is JAX: the model, PD law, resets, commands
 and falls come from the same config and model builder as the torch env core, and the observation
-and reward terms are JAX twins of `legged_rl.envs.observations` / `tasks.locomotion.rewards` (a
-test holds them equal on the same state, as the sim2sim evaluator's numpy twins are held equal).
+terms are the shared array code (`legged_rl.terms.observations`, `legged_rl.terms.privileged`) run
+on JAX arrays, and the reward terms JAX twins of the registered ones (`tasks.locomotion.rewards`,
+`legged_rl.envs.rewards`; a test holds them equal to the torch env's on the same state).
 Commands are drawn once per episode here; the torch env also resamples them within an episode.
 """
 
@@ -19,11 +20,59 @@ from legged_rl.compose import compose_config
 from legged_rl.config import TrainConfig
 from legged_rl.envs.legged_env import prepare_robot_model
 from legged_rl.sim.model import SensorRequest, root_joint_adr
+from legged_rl.terms import privileged
+from legged_rl.terms.observations import TERMS
+from legged_rl.terms.quat import gravity_in_body
+from legged_rl.terms.registry import reward_choices, reward_weights
+
+JAX_TERMS = (
+    "base_ang_vel",
+    "projected_gravity",
+    "velocity_command",
+    "joint_pos_rel",
+    "joint_vel",
+    "last_action",
+)
+"""The deployable terms the JAX state below has what they read for (no gait clock, no motion)."""
 
 
-def rotate_inverse(quat: jax.Array, vec: jax.Array) -> jax.Array:
-    w, u = quat[0], quat[1:]
-    return vec * (2.0 * w * w - 1.0) - 2.0 * w * jnp.cross(u, vec) + 2.0 * u * jnp.dot(u, vec)
+class _JaxState:
+    """One robot's MJX data and episode info under the names the shared terms read."""
+
+    def __init__(self, env: BraxVelocityEnv, data: mjx.Data, info: dict) -> None:
+        self.env, self.data, self.info = env, data, info
+
+    @property
+    def base_quat(self) -> jax.Array:
+        return self.data.qpos[self.env._root_q + 3 : self.env._root_q + 7]
+
+    @property
+    def base_ang_vel(self) -> jax.Array:
+        return self.data.qvel[self.env._root_v + 3 : self.env._root_v + 6]
+
+    @property
+    def base_lin_vel_w(self) -> jax.Array:
+        return self.data.qvel[self.env._root_v : self.env._root_v + 3]
+
+    @property
+    def joint_pos(self) -> jax.Array:
+        return self.data.qpos[self.env._q_idx]
+
+    @property
+    def joint_vel(self) -> jax.Array:
+        return self.data.qvel[self.env._v_idx]
+
+    @property
+    def default_joint_pos(self) -> jax.Array:
+        return self.env._default
+
+    @property
+    def last_action(self) -> jax.Array:
+        return self.info["last_action"]
+
+    @property
+    def velocity_command(self) -> jax.Array:
+        return self.info["command"]
 
 
 class BraxVelocityEnv(Env):
@@ -51,9 +100,12 @@ class BraxVelocityEnv(Env):
         unknown = sorted(set(task.rewards) - set(_REWARDS))
         if unknown:
             raise ValueError(f"reward terms {unknown} have no JAX twin yet (known: {sorted(_REWARDS)})")
-        for term in task.policy_obs:
-            if term.name not in _OBS:
-                raise ValueError(f"observation term '{term.name}' has no JAX twin")
+        with_params = sorted(name for name, choice in reward_choices(task.rewards).items() if choice.params)
+        if with_params:  # the JAX twins read the task's knobs (tracking_sigma, ...) only
+            raise ValueError(f"reward terms {with_params}: the JAX twins take no params yet")
+        for term in task.group_terms("policy"):
+            if term.name not in JAX_TERMS:
+                raise ValueError(f"observation term '{term.name}' is not run on JAX (known: {JAX_TERMS})")
 
     # ----- brax.envs.Env -----
     @property
@@ -107,7 +159,7 @@ class BraxVelocityEnv(Env):
         data, _ = jax.lax.scan(lambda d, _: (mjx.step(self._mx, d), None), data, None, self.robot.decimation)
         fell = self._fallen(data)
         terms = {}
-        for name, weight in self.task.rewards.items():
+        for name, weight in reward_weights(self.task.rewards).items():  # `name: {weight, params}` too
             value, info = _REWARDS[name](self, data, info, action, fell)
             terms[name] = value * weight * self.dt
         info["last_action"] = action
@@ -127,8 +179,9 @@ class BraxVelocityEnv(Env):
     # ----- terms -----
     def _observe(self, data: mjx.Data, info: dict) -> jax.Array:
         parts = []
-        for term in self.task.policy_obs:
-            value = _OBS[term.name](self, data, info)
+        state = _JaxState(self, data, info)
+        for term in self.task.group_terms("policy"):
+            value = TERMS[term.name](state)
             parts.append(jnp.clip(value * term.scale, -term.clip, term.clip))
         return jnp.concatenate(parts)
 
@@ -136,10 +189,10 @@ class BraxVelocityEnv(Env):
         return data.qpos[self._root_q + 3 : self._root_q + 7]
 
     def projected_gravity(self, data: mjx.Data) -> jax.Array:
-        return rotate_inverse(self.base_quat(data), jnp.array([0.0, 0.0, -1.0]))
+        return gravity_in_body(self.base_quat(data))
 
     def base_lin_vel(self, data: mjx.Data) -> jax.Array:
-        return rotate_inverse(self.base_quat(data), data.qvel[self._root_v : self._root_v + 3])
+        return privileged.base_lin_vel(_JaxState(self, data, {}))
 
     def base_ang_vel(self, data: mjx.Data) -> jax.Array:
         return data.qvel[self._root_v + 3 : self._root_v + 6]
@@ -154,16 +207,6 @@ class BraxVelocityEnv(Env):
 
     def _blank_info(self) -> dict:
         return {"command": jnp.zeros(3), "last_action": jnp.zeros(self._n)}
-
-
-_OBS = {
-    "base_ang_vel": lambda env, d, info: env.base_ang_vel(d),
-    "projected_gravity": lambda env, d, info: env.projected_gravity(d),
-    "velocity_command": lambda env, d, info: info["command"],
-    "joint_pos_rel": lambda env, d, info: d.qpos[env._q_idx] - env._default,
-    "joint_vel": lambda env, d, info: d.qvel[env._v_idx],
-    "last_action": lambda env, d, info: info["last_action"],
-}
 
 
 def _track_lin_vel_xy(env, d, info, action, fell):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 
 from legged_rl.config import CommandConfig
-from legged_rl.eval.contract import velocity_command_block
+from legged_rl.contract.velocity import velocity_command_block
 
 
 class CommandTerm:

@@ -25,11 +25,11 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from tensordict import TensorDict
 
+from legged_rl import registry
 from legged_rl.compose import compose_config
-from legged_rl.config import ObsTerm
+from legged_rl.config import ObsTerm, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.train import make_env
 
 DEFAULT_ACTION_CLIP = 1.0
 """Actions are clipped to [-1, 1]: the normalized range SB3 and squashed (SAC/TD3) policies expect and
@@ -76,7 +76,7 @@ class _CoreBridge:
         self.env = env
         self.action_clip = float(action_clip)
         self.action_space = spaces.Box(-self.action_clip, self.action_clip, (env.num_actions,), np.float32)
-        self.observation_space = policy_obs_space(env, env.task_cfg.policy_obs)
+        self.observation_space = policy_obs_space(env, env.task_cfg.group_terms("policy"))
         # Noising the final observations with the env's generator would shift every later reset,
         # command and noise draw; a side generator keeps the core's random stream as it is.
         self.final_noise = torch.Generator().manual_seed(env.cfg.seed + _FINAL_OBS_NOISE_SEED_OFFSET)
@@ -242,12 +242,18 @@ def _overrides(task: str, num_envs: int, seed: int, overrides: dict[str, Any]) -
     return [f"task={task}", f"num_envs={num_envs}", f"seed={seed}", "progress=false", *extra]
 
 
+def _task_env(cfg: TrainConfig) -> LeggedEnv:
+    """The task's env, its class as the registry names it: what `legged_rl.train.make_env` builds
+    (not imported: train sits above the envs)."""
+    return registry.task_class(cfg.task.name, cfg.task.entry_point)(cfg)
+
+
 def make_vector_env(
     task: str, num_envs: int, seed: int = 0, action_clip: float = DEFAULT_ACTION_CLIP, **overrides: Any
 ) -> LeggedVectorEnv:
     """A vector env for a registered task; `overrides` are config keys: `**{"task.episode_length_s": 5}`."""
     cfg = compose_config(_overrides(task, num_envs, seed, overrides))
-    return LeggedVectorEnv(make_env(cfg), action_clip=action_clip)
+    return LeggedVectorEnv(_task_env(cfg), action_clip=action_clip)
 
 
 def make_gym_env(
@@ -255,4 +261,4 @@ def make_gym_env(
 ) -> LeggedGymEnv:
     """A single-robot env for a registered task; `overrides` as for `make_vector_env`."""
     cfg = compose_config(_overrides(task, 1, seed, overrides))
-    return LeggedGymEnv(make_env(cfg), action_clip=action_clip)
+    return LeggedGymEnv(_task_env(cfg), action_clip=action_clip)

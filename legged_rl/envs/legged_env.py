@@ -1,8 +1,9 @@
 """The batched env core: PD targets, decimation, resets, timeouts, observation groups, noise.
 
 Implements rsl-rl-lib's `VecEnv`, so its own OnPolicyRunner and PPO train it unmodified. A task
-subclasses `LeggedEnv` and supplies reward terms (and optionally sensors and terminations); it never
-touches a backend, only the batched torch tensors below.
+subclasses `LeggedEnv` and supplies its command term (and optionally sensors); its config chooses the
+reward and termination terms (`legged_rl.terms.registry`), which the core runs. A task never touches
+a backend, only the batched torch tensors below.
 """
 
 from __future__ import annotations
@@ -16,15 +17,14 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from legged_rl.compose import UserError
-from legged_rl.config import ObsTerm, RobotConfig, TrainConfig
+from legged_rl.config import ObsGroup, ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.history import ObservationHistory
-from legged_rl.envs.math import rotate_inverse, yaw_quat
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
+from legged_rl.errors import UserError
 from legged_rl.sim.model import (
     HeldJoints,
     JointMap,
@@ -37,18 +37,15 @@ from legged_rl.sim.model import (
     resolve_asset,
     root_joint_adr,
 )
+from legged_rl.terms.quat import rotate_inverse, yaw_quat
+from legged_rl.terms.registry import REWARDS, TERMINATIONS, BoundTerm, reward_choices, termination_choices
 
-RewardFn = Callable[["LeggedEnv"], torch.Tensor]
 ObservationFn = Callable[["LeggedEnv"], torch.Tensor]
 
 
 class LeggedEnv(VecEnv):
     """N legged robots on one backend. Tensors are (num_envs, ...); physics state is float64."""
 
-    reward_functions: dict[str, RewardFn] = {}
-    """Task-defined reward terms by name; the config's `rewards` picks and weights them. A stateful
-    term is an object with `__call__(env)` and `reset(ids)`: it owns its buffers and resets with
-    the envs."""
     observation_functions: dict[str, ObservationFn] = {}
     """Task-defined privileged observation terms (critic, teachers) on top of the shared ones."""
 
@@ -111,7 +108,6 @@ class LeggedEnv(VecEnv):
         self.self_contact_idx = self._sensor_adr(
             ["robot_self_contact"] if self._senses_self_contact else [], 1
         )
-        self.feet_air_time = torch.zeros(self.num_envs, len(robot.foot_sites), dtype=torch.float64)
         joint_ids = self.model.dof_jntid[self.joints.dof_adr]
         self.joint_range = torch.from_numpy(self.model.jnt_range[joint_ids].copy())
 
@@ -125,21 +121,34 @@ class LeggedEnv(VecEnv):
         """(P, 2) height-scan sample points in the base's yaw frame."""
 
         self._check_obs_terms()
-        unknown = sorted(set(self.task_cfg.rewards) - set(self.reward_functions))
-        if unknown:
-            raise UserError(f"unknown reward terms {unknown} (known: {sorted(self.reward_functions)})")
-        # A weight of 0 switches a term off: it is not computed at all.
-        self.reward_weights = {k: w for k, w in self.task_cfg.rewards.items() if w != 0.0}
+        # The config's reward and termination terms (`legged_rl.terms.registry`), built for this env;
+        # a weight of 0 switches a reward term off: it is not built or computed at all.
+        choices = reward_choices(self.task_cfg.rewards)
+        self.reward_weights = {name: choice.weight for name, choice in choices.items()}
+        self.reward_terms: dict[str, BoundTerm] = REWARDS.bind(
+            self, {name: choice.params for name, choice in choices.items()}
+        )
+        """The weighted reward terms by name, parameters bound: term(env) -> (num_envs,) float64."""
+        terminations = self.task_cfg.terminations
+        if terminations is None:  # a config that names none (saved before they were config lines)
+            terminations = dict.fromkeys(self.task_cfg.default_terminations, {})
+        self.termination_terms: dict[str, BoundTerm] = TERMINATIONS.bind(
+            self, termination_choices(terminations)
+        )
+        """The termination terms by name: term(env) -> (num_envs,) bool; any one ends an episode."""
         self.terminations = torch.zeros(self.num_envs, dtype=torch.bool)
         """(num_envs,) bool: envs that terminated (fell or exploded) this step; reward terms read it."""
         self.episode_sums = {k: torch.zeros(self.num_envs, dtype=torch.float64) for k in self.reward_weights}
         self.exploded_total = 0
-        self.history: ObservationHistory | None = None
+        self.histories: dict[str, ObservationHistory] = {}
+        """The rolling frames of each group with a history (`<name>_history`), by group name."""
         self.reset_all()
-        if self.task_cfg.history_length > 1:
-            frame = self._observe(self.task_cfg.policy_obs, noise=self.add_noise)
-            self.history = ObservationHistory(self.num_envs, self.task_cfg.history_length, frame.shape[1])
-            self.history.push(frame)
+        self._check_group_shapes()
+        for name, group in self.observation_groups.items():
+            if group.history_length > 1:
+                frame = self.observe_group(name, noise=self.add_noise)
+                self.histories[name] = ObservationHistory(self.num_envs, group.history_length, frame.shape[1])
+                self.histories[name].push(frame)
 
     # ----- what a task may override -----
     def make_command(self) -> CommandTerm:
@@ -161,10 +170,12 @@ class LeggedEnv(VecEnv):
         ]
 
     def terminated(self) -> torch.Tensor:
-        """A fall: base too low or tilted too far (both at once catch a robot sinking while upright)."""
-        height = self.base_height_above_ground
-        tilt = torch.acos(torch.clamp(-self.projected_gravity[:, 2], -1.0, 1.0))
-        return (height < self.robot_cfg.min_base_height_m) | (tilt > self.robot_cfg.max_tilt_rad)
+        """(num_envs,) bool: where any of `task.terminations` fires (a fall, a tracking failure);
+        time-outs are not terminations."""
+        done = torch.zeros(self.num_envs, dtype=torch.bool)
+        for term in self.termination_terms.values():
+            done |= term(self)
+        return done
 
     # ----- simulator state (torch views over the backend) -----
     @property
@@ -214,7 +225,7 @@ class LeggedEnv(VecEnv):
 
     @property
     def fell(self) -> torch.Tensor:
-        """(num_envs,) bool: envs that terminated by the task's own test this step (not exploded)."""
+        """(num_envs,) bool: envs a termination term ended this step (not exploded)."""
         return self._fell
 
     @property
@@ -283,23 +294,44 @@ class LeggedEnv(VecEnv):
 
     # ----- VecEnv -----
     def get_observations(self) -> TensorDict:
-        """Groups: `policy` (one frame), `critic`; and where the task asks for them `policy_history`
-        (N, H * frame, oldest first), `estimator_target` and `teacher`."""
-        return self._observations(self._observe(self.task_cfg.policy_obs, noise=self.add_noise))
+        """Every group of `task.observations` by name (`policy`, `critic`, ...): (N, width), or
+        (N, C, H, W) for a 2-D group; and `<name>_history` (its last frames, oldest first) for each
+        group with a history."""
+        return self._observations(self._frames(noise=self.add_noise))
 
-    def _observations(self, policy: torch.Tensor, final: bool = False) -> TensorDict:
-        """The observation groups around `policy`. `final`: a terminal observation, whose history
-        group includes the frame `policy` though it is never pushed."""
-        task = self.task_cfg
-        groups = {"policy": policy, "critic": self._observe(task.critic_obs, noise=False)}
-        if self.history is not None:
-            groups["policy_history"] = self.history.peek(policy) if final else self.history.flat()
-        for name, terms in task.observation_groups.items():
-            groups[name] = self._observe(terms, noise=False)
-        if task.estimator_obs:
-            groups["estimator_target"] = self._observe(task.estimator_obs, noise=False)
-        if task.teacher_obs:  # the teacher labels states as it saw them in training, noise-free
-            groups["teacher"] = self._observe(task.teacher_obs, noise=False)
+    @property
+    def observation_groups(self) -> dict[str, ObsGroup]:
+        """The task's observation groups by name (`task.observations`)."""
+        return self.task_cfg.observations
+
+    def observe_group(self, name: str, noise: bool = False) -> torch.Tensor:
+        """(num_envs, width) float32 frame of group `name` (a 2-D group's cells flat, channel after
+        channel); `noise`: with its terms' noise, where the group has noise on."""
+        group = self.observation_groups[name]
+        return self._observe(group.terms, noise=noise and group.noise)
+
+    def term_widths(self, terms: list[ObsTerm]) -> list[int]:
+        """How many values each of `terms` gives per env, in order."""
+        by_name = self.observation_terms
+        return [int(by_name[term.name](self).reshape(self.num_envs, -1).shape[1]) for term in terms]
+
+    def _frames(self, noise: bool) -> dict[str, torch.Tensor]:
+        """One flat frame per group, in declaration order (the order noise is drawn in)."""
+        return {name: self.observe_group(name, noise) for name in self.observation_groups}
+
+    def _observations(self, frames: dict[str, torch.Tensor], final: bool = False) -> TensorDict:
+        """The groups of `frames` in their shapes, with each history group. `final`: a terminal
+        observation, whose history includes its frame though it is never pushed."""
+        groups = {}
+        for name, frame in frames.items():
+            shape = tuple(self.observation_groups[name].shape)
+            groups[name] = _grid(frame, shape) if shape else frame
+            history = self.histories.get(name)
+            if history is not None:
+                stacked = history.peek(frame) if final else history.flat()
+                if shape:  # the frames' channels one after another: (N, H * C, height, width)
+                    stacked = stacked.reshape(self.num_envs, -1, *shape[1:])
+                groups[f"{name}_history"] = stacked
         return TensorDict(groups, batch_size=[self.num_envs])
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
@@ -329,19 +361,17 @@ class LeggedEnv(VecEnv):
             # The true last observation of the ended episodes, before their reset overwrites it:
             # what an off-policy learner bootstraps from at a timeout (gymnasium's `final_obs`).
             # Noise-free, so recording it draws nothing from the env's random stream.
-            extras["final_observation"] = self._observations(
-                self._observe(self.task_cfg.policy_obs, noise=False), final=True
-            )[done_ids]
+            extras["final_observation"] = self._observations(self._frames(noise=False), final=True)[done_ids]
             extras["final_observation_ids"] = done_ids
             extras["log"] = self._episode_log(done_ids, terminated, exploded)
             self._reset(done_ids)
         compile_s = getattr(self.backend, "compile_time_s", None)
         if compile_s is not None:  # MJX: the one-off jit compile time, reported in the run's log
             extras["log"]["Perf/mjx_compile_s"] = compile_s
-        policy = self._observe(self.task_cfg.policy_obs, noise=self.add_noise)
-        if self.history is not None:
-            self.history.push(policy)
-        return self._observations(policy), reward.float(), done.float(), extras
+        frames = self._frames(noise=self.add_noise)
+        for name, history in self.histories.items():
+            history.push(frames[name])
+        return self._observations(frames), reward.float(), done.float(), extras
 
     # ----- internals -----
     @property
@@ -353,25 +383,42 @@ class LeggedEnv(VecEnv):
     def _check_obs_terms(self) -> None:
         task = self.task_cfg
         known = self.observation_terms
-        groups = {"policy_obs": task.policy_obs, "critic_obs": task.critic_obs}
-        groups |= {"estimator_obs": task.estimator_obs, "teacher_obs": task.teacher_obs}
-        groups |= {f"observation_groups.{k}": v for k, v in task.observation_groups.items()}
-        for group, terms in groups.items():
-            for term in terms:
+        if "policy" not in self.observation_groups:
+            raise UserError("the task has no policy group (task.observations.policy: what the actor reads)")
+        for name, group in self.observation_groups.items():
+            where = f"task.observations.{name}"
+            if not group.terms:
+                raise UserError(f"{where} has no terms")
+            base = self.observation_groups.get(name.removesuffix("_history"))
+            if name.endswith("_history") and base is not None and base.history_length > 1:
+                raise UserError(f"{where}: the name is {name.removesuffix('_history')}'s history group")
+            for term in group.terms:
                 if term.name not in known:
-                    raise UserError(f"unknown observation term '{term.name}' in task.{group}")
+                    raise UserError(f"unknown observation term '{term.name}' in {where}")
                 kind = obs_terms.command_kind_of(term.name)
                 if kind is not None and kind != self.commands.kind:
                     raise UserError(
                         f"observation term '{term.name}' reads a {kind} command;"
                         f" this task's command is {self.commands.kind}"
                     )
-        for term in task.policy_obs:
+        for term in self.observation_groups["policy"].terms:
             if term.name not in obs_terms.DEPLOYABLE and not task.privileged_policy:
                 raise UserError(
                     f"policy observation '{term.name}' is not deployable on a real robot"
                     " (a teacher task sets task.privileged_policy=true)"
                 )
+
+    def _check_group_shapes(self) -> None:
+        """Each 2-D group's terms fill whole H x W channels, C of them (read from a reset state)."""
+        for name, group in self.observation_groups.items():
+            if group.shape:
+                c, h, w = group.shape
+                widths = self.term_widths(group.terms)
+                if sum(widths) != h * w * c or any(width % (h * w) for width in widths):
+                    raise UserError(
+                        f"task.observations.{name}.shape {list(group.shape)}: its terms give {widths}"
+                        f" values, not whole {h}x{w} channels adding up to {c}"
+                    )
 
     def _observe(self, terms: list[ObsTerm], noise: bool) -> torch.Tensor:
         terms_by_name = self.observation_terms
@@ -381,14 +428,15 @@ class LeggedEnv(VecEnv):
             if noise and term.noise > 0:
                 u = torch.rand(value.shape, generator=self.generator, dtype=torch.float64)
                 value = value + (2.0 * u - 1.0) * term.noise
-            parts.append(torch.clamp(value * term.scale, -term.clip, term.clip))
+            value = torch.clamp(value * term.scale, -term.clip, term.clip)
+            parts.append(value.reshape(self.num_envs, -1))  # a term may give a map (N, H, W)
         return torch.cat(parts, dim=-1).float()
 
     def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
         self._fell = fell
         total = torch.zeros(self.num_envs, dtype=torch.float64)
         for name, weight in self.reward_weights.items():  # weight-0 terms are not in here
-            term = self.reward_functions[name](self) * weight * self.control_dt_s
+            term = self.reward_terms[name](self) * weight * self.control_dt_s
             term = torch.where(exploded, 0.0, term)  # an exploded state's terms are garbage, not signal
             self.episode_sums[name] += term
             total += term
@@ -498,16 +546,14 @@ class LeggedEnv(VecEnv):
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
         self.action_delay.reset(ids)
         self.pushes.reset(ids)
-        if self.history is not None:
-            self.history.reset(ids)
+        for history in self.histories.values():
+            history.reset(ids)
         self.action[ids] = 0.0
         self.last_action[ids] = 0.0
         self.prev_joint_vel[ids] = 0.0
-        self.feet_air_time[ids] = 0.0
         self.episode_length_buf[ids] = 0
-        for name in self.reward_weights:
-            term = self.reward_functions[name]
-            if hasattr(term, "reset"):
+        for term in (*self.reward_terms.values(), *self.termination_terms.values()):
+            if hasattr(term, "reset"):  # a stateful term owns its buffers and resets with the envs
                 term.reset(ids)
 
 
@@ -547,6 +593,11 @@ def prepare_robot_model(
         integrator=robot.integrator,
     )
     return model, joints, held or held_joints(model, robot.joint_names)
+
+
+def _grid(frame: torch.Tensor, shape: tuple[int, ...]) -> torch.Tensor:
+    """(N, C * H * W) frame, channel after channel, each row by row, as (N, C, H, W)."""
+    return frame.reshape(frame.shape[0], *shape)
 
 
 def _as_slice(idx: torch.Tensor) -> slice | torch.Tensor:

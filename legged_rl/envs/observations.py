@@ -1,23 +1,21 @@
-"""Observation terms of the env: the shared deployable ones and the env's privileged truths.
+"""Observation terms of the env: the shared deployable and privileged ones, and the env's own truths.
 
-Deployable terms are written once in `legged_rl.terms.observations` and run here on the env's
-torch tensors (the env is their state) and in the evaluator on numpy. The privileged terms below
-are simulator truths for the critic and for teachers only; each is a pure function of a LeggedEnv
-returning a (num_envs, size) float64 tensor.
+Deployable terms (`legged_rl.terms.observations`) and the shared privileged ones
+(`legged_rl.terms.privileged`) are written once as array code: they run here on the env's torch
+tensors (the env is their state, seen through `SimTruth` for the privileged ones), in the evaluator
+on numpy and in the brax adapter on JAX. The randomised physics parameters below only the training
+env knows; each is a pure function of the env returning a (num_envs, size) float64 tensor.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Any
 
 import torch
 
-from legged_rl.envs.math import rotate_inverse, yaw_angle
+from legged_rl.terms import privileged
 from legged_rl.terms.observations import TERMS, ObservationTerm
-
-if TYPE_CHECKING:
-    from legged_rl.envs.legged_env import LeggedEnv
 
 # The shared deployable terms, by name, for callers that use one directly (reward terms, tests).
 base_ang_vel = TERMS["base_ang_vel"]
@@ -29,50 +27,79 @@ last_action = TERMS["last_action"]
 gait_phase = TERMS["gait_phase"]
 
 
-def base_lin_vel(env: LeggedEnv) -> torch.Tensor:
-    return rotate_inverse(env.base_quat, env.qvel[:, env.root_dof : env.root_dof + 3])
+class SimTruth:
+    """An env's simulator state under the names the shared privileged terms read (anything else is
+    the env's own attribute, e.g. an FB task's `hand_pos`)."""
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.env, name)
+
+    @property
+    def base_lin_vel_w(self) -> torch.Tensor:
+        return self.env.qvel[:, self.env.root_dof : self.env.root_dof + 3]
+
+    @property
+    def foot_forces(self) -> torch.Tensor:
+        return self.env.sensordata[:, self.env.foot_contact_idx]
+
+    @property
+    def contact_threshold_n(self) -> float:
+        return self.env.robot_cfg.contact_threshold_n
+
+    @property
+    def scan_points(self) -> torch.Tensor:
+        return self.env.height_scan_points
+
+    @property
+    def scan_offset_m(self) -> float:
+        return self.env.task_cfg.height_scan.offset_m
+
+    def ground_height(self, xy: torch.Tensor) -> torch.Tensor:
+        return self.env.terrain.height_at(xy)
 
 
-def foot_contact(env: LeggedEnv) -> torch.Tensor:
-    return env.foot_contact.double()
+def _on_truth(term: ObservationTerm) -> Callable[[Any], torch.Tensor]:
+    """`term` as a function of the env."""
+
+    def of_env(env: Any) -> torch.Tensor:
+        return term(SimTruth(env))
+
+    of_env.__name__ = term.name
+    return of_env
 
 
-def base_height(env: LeggedEnv) -> torch.Tensor:
-    return env.base_height_above_ground.unsqueeze(-1)
+base_lin_vel = _on_truth(privileged.TERMS["base_lin_vel"])
+foot_contact = _on_truth(privileged.TERMS["foot_contact"])
+base_height = _on_truth(privileged.TERMS["base_height"])
+height_scan = _on_truth(privileged.TERMS["height_scan"])
+hand_height = _on_truth(privileged.TERMS["hand_height"])
+"""For a task with hand sites (the FB task's `hand_pos`); not in `PRIVILEGED`: a task adds it."""
 
 
-def height_scan(env: LeggedEnv) -> torch.Tensor:
-    # Base height above the terrain at grid points around the base (yaw-aligned), minus an offset:
-    # what a scanner under the robot would give; the terrain's height field answers it exactly.
-    points = env.height_scan_points  # (P, 2) in the base yaw frame
-    yaw = yaw_angle(env.base_quat)
-    cos, sin = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
-    x = env.base_pos[:, :1] + cos * points[:, 0] - sin * points[:, 1]
-    y = env.base_pos[:, 1:2] + sin * points[:, 0] + cos * points[:, 1]
-    ground = env.terrain.height_at(torch.stack([x, y], dim=-1))
-    return env.base_pos[:, 2:3] - ground - env.task_cfg.height_scan.offset_m
-
-
-def friction_scale(env: LeggedEnv) -> torch.Tensor:
+# ----- what only the training env knows: its randomised physics -----
+def friction_scale(env: Any) -> torch.Tensor:
     return env.physics_params["friction_scale"]
 
 
-def added_mass(env: LeggedEnv) -> torch.Tensor:
+def added_mass(env: Any) -> torch.Tensor:
     return env.physics_params["added_mass_kg"]
 
 
-def com_offset(env: LeggedEnv) -> torch.Tensor:
+def com_offset(env: Any) -> torch.Tensor:
     return env.physics_params["com_offset_m"]
 
 
-def motor_strength(env: LeggedEnv) -> torch.Tensor:
+def motor_strength(env: Any) -> torch.Tensor:
     return torch.cat([env.physics_params["kp_scale"], env.physics_params["kd_scale"]], dim=-1)
 
 
 DEPLOYABLE: dict[str, ObservationTerm] = TERMS
 """Terms a real robot can measure (or is commanded with); only these may appear in the `policy` group."""
 
-PRIVILEGED: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {
+PRIVILEGED: dict[str, Callable[[Any], torch.Tensor]] = {
     "base_lin_vel": base_lin_vel,
     "foot_contact": foot_contact,
     "base_height": base_height,
@@ -84,7 +111,7 @@ PRIVILEGED: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {
 }
 """Simulator truths for the critic (and teachers) only."""
 
-ALL_TERMS: dict[str, Callable[[LeggedEnv], torch.Tensor]] = {**DEPLOYABLE, **PRIVILEGED}
+ALL_TERMS: dict[str, Callable[[Any], torch.Tensor]] = {**DEPLOYABLE, **PRIVILEGED}
 
 
 def command_kind_of(name: str) -> str | None:

@@ -1,51 +1,62 @@
-"""Command kinds: what a contract's `command` block may say, and how the evaluator drives and scores it.
+"""Command kinds in the evaluator: each kind's contract schema with the schedule and scorer that
+drive and score it.
 
-A kind is registered under its name (the block's `kind`) with three things:
-- `validate(params)`: raises ContractError where the block's params do not fit the kind;
-- `schedule`: a `CommandSchedule` class, built as `schedule(params, control_dt_s, rng)`, that
-  commands the policy in a plain `evaluate` (and gives the robot its idle command);
-- `scorer`: a `Scorer` class, built as `scorer(params)`, that scores each episode of the kind.
+A kind is its two parts, one module each:
+- below the evaluator, `legged_rl/contract/<kind>.py`: its `KindSchema` (the checks of its
+  `command.params` and of the contract fields only it fills, the size of its command);
+- here, `legged_rl/eval/<kind>.py`: its `schedule`, a `CommandSchedule` class built as
+  `schedule(params, control_dt_s, rng)` that commands the policy in a plain `evaluate`, and its
+  `scorer`, a `Scorer` class built as `scorer(params)` that scores each episode.
 
-Adding a kind is one call beside its two classes and its validator, e.g.
+Adding a kind is one call beside its three pieces, e.g.
 
-    register_command_kind("motion", validate=validate_motion_params, schedule=MotionSchedule,
-                          scorer=MotionScorer)
+    register_command_kind(motion_contract.SCHEMA, schedule=MotionSchedule, scorer=MotionScorer)
+
+which also makes the schema known to the contract (`legged_rl.contract.kinds`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
-from legged_rl.eval.contract import ContractError
-from legged_rl.eval.motion import MotionSchedule, MotionScorer, validate_motion_params
-from legged_rl.eval.prompt import PromptSchedule, PromptScorer, validate_prompt_params
-from legged_rl.eval.schedules import CommandSchedule, VelocitySchedule, validate_velocity_params
-from legged_rl.eval.scorers import Scorer, VelocityScorer
+from legged_rl.contract import motion as motion_contract
+from legged_rl.contract import prompt as prompt_contract
+from legged_rl.contract import velocity as velocity_contract
+from legged_rl.contract.kinds import register_kind_schema
+from legged_rl.contract.rules import ContractError, KindSchema
+from legged_rl.eval.motion import MotionSchedule, MotionScorer
+from legged_rl.eval.prompt import PromptSchedule, PromptScorer
+from legged_rl.eval.schedules import CommandSchedule
+from legged_rl.eval.scorers import Scorer
+from legged_rl.eval.velocity import VelocitySchedule, VelocityScorer
 
 
 @dataclass(frozen=True)
 class CommandKind:
-    name: str
-    validate: Callable[[dict], None]
+    schema: KindSchema
     schedule: type[CommandSchedule]
     scorer: type[Scorer]
+
+    @property
+    def name(self) -> str:
+        return self.schema.name
+
+    def validate(self, params: dict) -> None:
+        """The kind's params (the contract's, or the evaluator's once it filled them in)."""
+        self.schema.validate_params(params)
 
 
 _KINDS: dict[str, CommandKind] = {}
 
 
 def register_command_kind(
-    name: str,
-    *,
-    validate: Callable[[dict], None],
-    schedule: type[CommandSchedule],
-    scorer: type[Scorer],
+    schema: KindSchema, *, schedule: type[CommandSchedule], scorer: type[Scorer]
 ) -> CommandKind:
-    if name in _KINDS:
-        raise ValueError(f"command kind '{name}' is already registered")
-    kind = CommandKind(name, validate, schedule, scorer)
-    _KINDS[name] = kind
+    if schema.name in _KINDS:
+        raise ValueError(f"command kind '{schema.name}' is already registered")
+    register_kind_schema(schema)
+    kind = CommandKind(schema, schedule, scorer)
+    _KINDS[schema.name] = kind
     return kind
 
 
@@ -69,8 +80,6 @@ def require_kind(contract_kind: str, expected: str, protocol: str) -> None:
         )
 
 
-register_command_kind(
-    "velocity", validate=validate_velocity_params, schedule=VelocitySchedule, scorer=VelocityScorer
-)
-register_command_kind("motion", validate=validate_motion_params, schedule=MotionSchedule, scorer=MotionScorer)
-register_command_kind("prompt", validate=validate_prompt_params, schedule=PromptSchedule, scorer=PromptScorer)
+register_command_kind(velocity_contract.SCHEMA, schedule=VelocitySchedule, scorer=VelocityScorer)
+register_command_kind(motion_contract.SCHEMA, schedule=MotionSchedule, scorer=MotionScorer)
+register_command_kind(prompt_contract.SCHEMA, schedule=PromptSchedule, scorer=PromptScorer)

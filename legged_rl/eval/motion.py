@@ -1,5 +1,6 @@
-"""The `motion` command kind: a tracker plays the reference embedded in its contract, and is scored
-on how closely its bodies follow it.
+"""The `motion` command kind in the evaluator: a tracker plays the reference embedded in its
+contract, and is scored on how closely its bodies follow it (its contract part, the block's checks:
+`legged_rl/contract/motion.py`).
 
 The contract's `command.params` carry the reference at the control rate (`reference`: root pose and
 velocity, joint positions and velocities in the policy's joint order, and the world poses of the
@@ -15,94 +16,29 @@ joints), runs to the clip's end or the first tracking failure, and reports:
 - `joint_error_rad`: mean absolute joint-angle error;
 - `root_drift_m`: horizontal distance of the root from the reference's at the episode's end.
 
-As in training, the state after control step k is compared with reference frame k, the frame the
-policy observed when it acted (the env advances the reference after scoring the step).
-numpy only.
+As in training, the state after control step t is compared with reference frame t, the frame the
+policy observed when it acted (the env advances the reference after scoring the step): the
+schedule and the scorer read the rollout's one step index, the last frame held. numpy only.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from legged_rl.eval.contract import ContractError, is_number
+from legged_rl.contract.motion import REFERENCE_FIELDS
+from legged_rl.contract.rules import ContractError
+from legged_rl.eval.observations import MotionFrame
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
 from legged_rl.terms.observations import rotate_inverse
 
 if TYPE_CHECKING:
+    from legged_rl.eval.episode import Episode
     from legged_rl.eval.robot import Robot
-    from legged_rl.eval.rollout import Episode
-
-REFERENCE_FIELDS = ("root_pos", "root_quat", "root_lin_vel", "root_ang_vel", "joint_pos", "joint_vel")
-REFERENCE_FIELDS += ("body_pos", "body_quat")
-MOTION_PARAMS = ("fps", "anchor_body", "body_names", "end_effector_bodies", "anchor_height_limit_m")
-MOTION_PARAMS += ("anchor_gravity_limit", "end_effector_height_limit_m", "clip", "reference")
-
-
-REFERENCE_WIDTHS = {
-    "root_pos": (3,),
-    "root_quat": (4,),
-    "root_lin_vel": (3,),
-    "root_ang_vel": (3,),
-    "joint_pos": (None,),
-    "joint_vel": (None,),
-    "body_pos": (None, 3),
-    "body_quat": (None, 4),
-}
-"""Each reference array's shape after its T frames (None: the joint or tracked-body count)."""
-LIMIT_PARAMS = ("anchor_height_limit_m", "anchor_gravity_limit", "end_effector_height_limit_m")
-
-
-def validate_motion_params(params: dict) -> None:
-    """The `motion` kind's params: every field present, fps and the failure limits finite and > 0,
-    tracked bodies by name (anchor first, end effectors among them), and a reference of finite
-    arrays that agree in length (>= 2 frames), joint count and body count."""
-    missing = [k for k in MOTION_PARAMS if k not in params]
-    if missing:
-        raise ContractError(f"motion command params lack {', '.join(missing)}")
-    for key in ("fps", *LIMIT_PARAMS):
-        if not (is_number(params[key]) and params[key] > 0):
-            raise ContractError(f"motion command {key} is {params[key]!r}; it must be a finite number > 0")
-    bodies, ends = params["body_names"], params["end_effector_bodies"]
-    if not (isinstance(bodies, list) and bodies and all(isinstance(b, str) for b in bodies)):
-        raise ContractError("motion command body_names must be a list of body names")
-    if bodies[0] != params["anchor_body"]:
-        raise ContractError("motion command body_names must start with the anchor body")
-    if not (isinstance(ends, list) and all(isinstance(b, str) and b in bodies for b in ends)):
-        raise ContractError("motion command end_effector_bodies must be among body_names")
-    ref = params["reference"]
-    absent = [k for k in REFERENCE_FIELDS if k not in ref] if isinstance(ref, dict) else REFERENCE_FIELDS
-    if absent:
-        raise ContractError(f"motion command reference lacks {', '.join(absent)}")
-    shapes = {k: _finite_shape(ref[k], k) for k in REFERENCE_FIELDS}
-    lengths = {k: shape[0] for k, shape in shapes.items()}
-    if len(set(lengths.values())) != 1 or min(lengths.values()) < 2:
-        raise ContractError(f"motion command reference arrays differ in length or are too short: {lengths}")
-    joints, tracked = shapes["joint_pos"][1], len(bodies)
-    for key, width in REFERENCE_WIDTHS.items():
-        count = tracked if key.startswith("body") else joints
-        expected = tuple(count if w is None else w for w in width)
-        if shapes[key][1:] != expected:
-            raise ContractError(
-                f"motion command reference {key} has shape {shapes[key]}; each frame must be {expected}"
-                f" ({joints} joints, {tracked} tracked bodies)"
-            )
-
-
-def _finite_shape(values: object, key: str) -> tuple[int, ...]:
-    """The shape of a reference array of finite numbers; ContractError for anything else."""
-    try:
-        array = np.asarray(values)
-    except ValueError:  # ragged rows
-        array = None
-    if array is None or array.dtype.kind not in "iuf" or array.ndim < 2 or not np.isfinite(array).all():
-        raise ContractError(f"motion command reference {key} must be T rows of finite numbers")
-    return array.shape
 
 
 def params_with_clip(params: dict, clip_path: str | Path, joint_names: list[str]) -> dict:
@@ -143,24 +79,9 @@ class Reference:
         self.body_names = list(params["body_names"])
         self.end_effectors = [self.body_names.index(b) for b in params["end_effector_bodies"]]
 
-
-@dataclass
-class MotionFrame:
-    """What the shared motion observation terms read: the reference now and the robot's anchor."""
-
-    ref_joint_pos: np.ndarray
-    ref_joint_vel: np.ndarray
-    ref_anchor_pos_w: np.ndarray
-    ref_anchor_quat_w: np.ndarray
-    robot_anchor_pos_w: np.ndarray
-    robot_anchor_quat_w: np.ndarray
-
-
-def idle_frame(params: dict) -> MotionFrame:
-    """The reference's first frame with the robot's anchor on it: what term sizes are checked with."""
-    ref = Reference(params)
-    anchor_pos, anchor_quat = ref.body_pos[0, 0], ref.body_quat[0, 0]
-    return MotionFrame(ref.joint_pos[0], ref.joint_vel[0], anchor_pos, anchor_quat, anchor_pos, anchor_quat)
+    def frame_at(self, step: int) -> int:
+        """The frame of control step `step`: one frame per step from frame 0, the last one held."""
+        return min(step, self.num_frames - 1)
 
 
 def _body_ids(robot: Robot, names: list[str]) -> np.ndarray:
@@ -191,10 +112,6 @@ class MotionSchedule(CommandSchedule):
 
     def episode_steps(self, duration_steps: int) -> int:
         return self.num_steps
-
-    @staticmethod
-    def idle_command(params: dict) -> np.ndarray:
-        return np.zeros(1)
 
     def bodies(self, robot: Robot) -> np.ndarray:
         if self._bodies is None:
@@ -229,7 +146,7 @@ class MotionSchedule(CommandSchedule):
         )
 
     def command(self, step: int, robot: Robot) -> np.ndarray:
-        self.frame = min(step, self.ref.num_frames - 1)
+        self.frame = self.ref.frame_at(step)
         robot.motion = self.frame_state(robot)
         return np.array([float(self.frame)])
 
@@ -240,7 +157,7 @@ class MotionSchedule(CommandSchedule):
         )
         return self.failed or self.frame >= self.ref.num_frames - 1
 
-    def log_fields(self, command: np.ndarray) -> dict:
+    def log_fields(self, command: np.ndarray, step: int) -> dict:
         return {"frame": int(command[0])}
 
     def reference_qpos(self, robot: Robot, beside_m: float = 1.0) -> np.ndarray:
@@ -289,8 +206,8 @@ class MotionScorer(Scorer):
         self.bodies = _body_ids(robot, self.ref.body_names)
         self.failed = False
 
-    def after_step(self, robot: Robot) -> None:
-        k = min(robot.step_count - 1, self.ref.num_frames - 1)  # the frame this step's action saw
+    def after_step(self, robot: Robot, step: int) -> None:
+        k = self.ref.frame_at(step)  # the frame this step's action saw
         ref, d = self.ref, robot.data
         pos = d.xpos[self.bodies]
         ref_pos = ref.body_pos[k]

@@ -9,12 +9,34 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from legged_rl.terms import observations as shared
 from legged_rl.terms.observations import rotate_inverse
+
+
+@dataclass
+class MotionFrame:
+    """A tracker's reference at this step and the robot's anchor: what the shared motion terms read
+    as `RobotState.motion` (the motion schedule sets it every step: `eval/motion.py`)."""
+
+    ref_joint_pos: np.ndarray
+    ref_joint_vel: np.ndarray
+    ref_anchor_pos_w: np.ndarray
+    ref_anchor_quat_w: np.ndarray
+    robot_anchor_pos_w: np.ndarray
+    robot_anchor_quat_w: np.ndarray
+
+
+def first_motion_frame(params: dict) -> MotionFrame:
+    """A `motion` command's first reference frame with the robot's anchor on it: what a robot starts
+    with, and what the contract's term sizes are checked with."""
+    ref = params["reference"]
+    joint_pos, joint_vel = (np.asarray(ref[k][0], dtype=np.float64) for k in ("joint_pos", "joint_vel"))
+    anchor_pos = np.asarray(ref["body_pos"][0][0], dtype=np.float64)
+    anchor_quat = np.asarray(ref["body_quat"][0][0], dtype=np.float64)
+    return MotionFrame(joint_pos, joint_vel, anchor_pos, anchor_quat, anchor_pos, anchor_quat)
 
 
 @dataclass
@@ -34,8 +56,8 @@ class RobotState:
     time_s: float = 0.0
     """Time since the episode started (the stride clock counts from it)."""
     gait_period_s: float = 1.0
-    motion: Any = None
-    """A tracker's motion reference at this step (attributes as the shared motion terms read them)."""
+    motion: MotionFrame | None = None
+    """A tracker's motion reference at this step (None for the other kinds)."""
     # What a privileged (teacher) policy also reads; None for a deployable policy.
     foot_forces: np.ndarray | None = None
     """Normal contact force on each foot body, N."""

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import onnxruntime as ort
 
+from legged_rl.contract.prompt import z_width
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import Contract
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import Contract, ContractError, z_width
 
 
 def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
@@ -78,7 +80,7 @@ def check_prompt_inputs(session: ort.InferenceSession, contract: Contract) -> No
 
 
 class Policy:
-    """`reset` at an episode start, then each control step `act(observe(state))`."""
+    """`reset` at an episode start, then each control step t `act(observe(state), t)`."""
 
     def __init__(self, policy_path: Path) -> None:
         self.path = Path(policy_path)
@@ -89,9 +91,7 @@ class Policy:
         self.z_input = inputs[1].name if len(inputs) > 1 else None
         self.z: np.ndarray | None = None
         """A prompt policy's z's, (T, d) float32 (see `eval/prompt.py`): row min(t, T - 1) is fed
-        with the observation of control step t since the reset (one row: a fixed z)."""
-        self.step = -1
-        """Control steps observed since the reset, less one: the step the next action is for."""
+        with the observation of control step t (one row: a fixed z)."""
         frame_dim = c.obs_dim // c.history_length
         self.history = np.zeros((c.history_length, frame_dim), dtype=np.float32)
         """The policy's input frames, oldest first; refilled with the first frame after a reset."""
@@ -103,13 +103,11 @@ class Policy:
     def reset(self) -> None:
         self._history_fresh = True
         self.estimate = None
-        self.step = -1
 
     def observe(self, state: eval_obs.RobotState) -> np.ndarray:
         """This control step's policy input, (obs_dim,) float32. Call once per step: it also pushes
         the new frame into the history (for a policy that reads one)."""
         frame = eval_obs.build_observation(self.contract.observation, state)
-        self.step += 1
         if self._history_fresh:
             self.history[:] = frame
             self._history_fresh = False
@@ -118,19 +116,20 @@ class Policy:
             self.history[-1] = frame
         return self.history.reshape(-1).copy()
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """The action, (num_actions,) float64; also keeps the policy's `estimate` where it has one."""
+    def act(self, obs: np.ndarray, step: int) -> np.ndarray:
+        """The action of control step `step` (0 = the first since the reset: which z row a prompt
+        policy is fed), (num_actions,) float64; also keeps the policy's `estimate` where it has one."""
         feed = {self.input_name: obs[None]}
         if self.z_input is not None:
             if self.z is None:
                 raise ContractError("this prompt policy has no z: choose one of its prompts (--prompt NAME)")
             rows = np.atleast_2d(self.z)
-            feed[self.z_input] = rows[min(max(self.step, 0), len(rows) - 1)][None]
+            feed[self.z_input] = rows[min(step, len(rows) - 1)][None]
         outputs = self.session.run(None, feed)
         # The observation is finite (a clipped, finite state), so a non-finite output is the file's:
         # refused, rather than sent to the motors or into the report as NaN.
         if not all(np.isfinite(out).all() for out in outputs[: 1 + bool(self.contract.estimates)]):
-            raise ContractError(f"{self.path} output a non-finite action or estimate at step {self.step}")
+            raise ContractError(f"{self.path} output a non-finite action or estimate at step {step}")
         if self.contract.estimates:
             self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
         return outputs[0][0].astype(np.float64)

@@ -1,4 +1,5 @@
-"""The `prompt` command kind: an FB policy pi(obs, z) run with the z of one of its prompts.
+"""The `prompt` command kind in the evaluator: an FB policy pi(obs, z) run with the z of one of its
+prompts (its contract part, the checks of `backward` and `prompts`: `legged_rl/contract/prompt.py`).
 
 An FB export (`legged_rl/export/fb_export.py`) carries its prompts in the contract (`prompts`: each
 a z, for a reward prompt its reward function and parameters, for a motion prompt one z per control
@@ -11,9 +12,10 @@ row held), and the scorer scores the state each control step reached:
   baselines on, fed the backward group's raw features as the env computes them): the mean per
   step, and the return, the sum of reward x control dt over the episode (0 on an exploded step, as
   in the env);
-- a goal prompt by the distance from B(s) to the prompt's z = B(goal) in z-space, divided by
-  sqrt(d) (B and z have norm sqrt(d): 0 at the goal's features, sqrt(2) orthogonal, 2 opposite),
-  and the first time it is within `goal_threshold`;
+- a goal prompt by its z-space distance `goal_z_distance_*`: ||B(s) - z|| / sqrt(d) with z =
+  B(goal) (B and z have norm sqrt(d): 0 at the goal's features, sqrt(2) orthogonal, 2 opposite),
+  and the first time it is within `goal_threshold` (`legged-rl prompt` scores a goal prompt in
+  the training env in B's input space instead: `algos/fb/prompting.py:goal_feature_rmse`);
 - a motion prompt by its tracking errors against the clip (`eval/prompt_motion.py`); its episodes
   last the evaluator's duration or the clip's T control steps, whichever is shorter.
 
@@ -31,29 +33,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 import onnxruntime as ort
 
+from legged_rl.contract.rules import ContractError
 from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import Contract, ContractError
 from legged_rl.eval.prompt_motion import MotionPromptErrors
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
 from legged_rl.terms.prompts import resolve_prompt
 
 if TYPE_CHECKING:
+    from legged_rl.contract.schema import Contract
+    from legged_rl.eval.episode import Episode
     from legged_rl.eval.robot import Robot
-    from legged_rl.eval.rollout import Episode
 
-SELECTED_KEYS = ("name", "prompt", "backward", "backward_path", "goal_threshold")
-"""What `prompt_params` adds to the contract's (empty) params."""
 GOAL_THRESHOLD = 0.5
 """Default z-space distance / sqrt(d) under which a goal counts as reached (cosine above 0.875)."""
-
-
-def validate_prompt_params(params: dict) -> None:
-    """{} in a contract; the evaluator's own keys once a prompt is chosen."""
-    unknown = sorted(set(params) - set(SELECTED_KEYS))
-    if unknown:
-        raise ContractError(f"prompt command params must be {{}}; they have {', '.join(unknown)}")
 
 
 def prompt_params(contract: Contract, policy_path: Path, name: str | None, goal_threshold: float) -> dict:
@@ -129,31 +123,25 @@ def load_backward(path: Path, terms: list[dict], z_dim: int) -> ort.InferenceSes
 
 
 class PromptSchedule(CommandSchedule):
-    """No command: the policy's z is the prompt's (the policy picks a motion prompt's row per step)."""
+    """No command: the policy's z is the prompt's (the policy feeds a motion prompt's row of each step)."""
 
     def __init__(self, params: dict, control_dt_s: float, rng: np.random.Generator) -> None:
         self.name, self.rng = params.get("name", ""), rng
         prompt = params.get("prompt", {})
         self.num_steps = len(prompt["z"]) if prompt.get("kind") == "motion" else None
         """A motion prompt's T control steps (None: a fixed z, no length of its own)."""
-        self.step = 0
-
-    @staticmethod
-    def idle_command(params: dict) -> np.ndarray:
-        return np.zeros(0)
 
     def episode_steps(self, duration_steps: int) -> int:
         """A motion prompt's episode ends with its clip if that is shorter than the duration."""
         return duration_steps if self.num_steps is None else min(duration_steps, self.num_steps)
 
     def command(self, step: int, robot: Robot) -> np.ndarray:
-        self.step = step
         return np.zeros(0)
 
-    def log_fields(self, command: np.ndarray) -> dict:
+    def log_fields(self, command: np.ndarray, step: int) -> dict:
         if self.num_steps is None:
             return {"prompt": self.name}
-        return {"prompt": self.name, "z_row": min(self.step, self.num_steps - 1)}
+        return {"prompt": self.name, "z_row": min(step, self.num_steps - 1)}
 
 
 class PromptScorer(Scorer):
@@ -176,16 +164,16 @@ class PromptScorer(Scorer):
             self.backward = load_backward(self.backward_path, self.terms, len(self.z))
             self.input_name = self.backward.get_inputs()[0].name
         self.values: list[float] = []
-        """This episode's per-step reward (reward prompt) or goal distance (goal prompt)."""
+        """This episode's per-step reward (reward prompt) or z-space distance to the goal (goal prompt)."""
 
     def reset(self, robot: Robot) -> None:
         self.values = []
         if self.kind == "motion":
             self.tracking.reset(robot)
 
-    def after_step(self, robot: Robot) -> None:
+    def after_step(self, robot: Robot, step: int) -> None:
         if self.kind == "motion":
-            self.tracking.after_step(robot)
+            self.tracking.after_step(robot, step)
             return
         state = robot.state()
         if self.kind == "reward":
@@ -211,9 +199,9 @@ class PromptScorer(Scorer):
         reached = np.flatnonzero(v < self.threshold)
         dt = episode.survival_time_s / max(episode.steps, 1)
         return {
-            "goal_distance_final": float(v[-1]),
-            "goal_distance_min": float(v.min()),
-            "goal_distance_mean": float(v.mean()),
+            "goal_z_distance_final": float(v[-1]),
+            "goal_z_distance_min": float(v.min()),
+            "goal_z_distance_mean": float(v.mean()),
             "goal_reached": bool(reached.size),
             "time_to_goal_s": float((reached[0] + 1) * dt) if reached.size else None,
         }
@@ -226,7 +214,7 @@ class PromptScorer(Scorer):
             **{
                 k: float(np.mean([e[k] for e in episodes]))
                 for k in episodes[0]
-                if k.startswith("goal_distance")
+                if k.startswith("goal_z_distance")
             },
             "goal_reached": int(len(times)),
             "time_to_goal_s": float(np.mean(times)) if times else None,

@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from legged_rl.eval.episode import Episode
     from legged_rl.eval.robot import Robot
-    from legged_rl.eval.rollout import Episode
 
 
 def yaw(quat: np.ndarray) -> float:
@@ -55,8 +55,8 @@ class MotionPromptErrors:
         self.height_err: list[float] = []
         self.drift = 0.0
 
-    def after_step(self, robot: Robot) -> None:
-        k = min(robot.step_count, self.num_frames - 1)  # step t (= step_count - 1) reaches frame t + 1
+    def after_step(self, robot: Robot, step: int) -> None:
+        k = min(step + 1, self.num_frames - 1)  # z_t, encoded from the frames after t, aims at t + 1
         joint_err = robot.data.qpos[robot.joints.qpos_adr] - self.joint_pos[k]
         self.joint_rmse.append(float(np.sqrt(np.mean(joint_err**2))))
         self.joint_abs.append(float(np.mean(np.abs(joint_err))))

@@ -13,10 +13,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from legged_rl.contract.kinds import kind_schema
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import Contract
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import Contract, ContractError
-from legged_rl.eval.kinds import command_kind
-from legged_rl.eval.motion import idle_frame
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.sim.model import (
     PACKAGE_SCHEME,
@@ -71,9 +71,9 @@ class Robot:
         self.data = mujoco.MjData(self.model)
         self.default_joint_pos = np.array(c.default_joint_pos)
         self.action_scale = np.array(c.action_scale)
-        self.command = command_kind(c.command_kind).schedule.idle_command(c.command_params)
+        self.command = np.zeros(kind_schema(c.command_kind).command_size)
         """The command the policy is given now (a schedule sets it each control step)."""
-        self.motion = idle_frame(c.command_params) if c.command_kind == "motion" else None
+        self.motion = eval_obs.first_motion_frame(c.command_params) if c.command_kind == "motion" else None
         """A tracker's reference at this step (the motion schedule sets it): see `eval/motion.py`."""
         self.last_action = np.zeros(c.num_actions)
         """The policy's own previous output (what the `last_action` term reads, latency or not)."""
@@ -89,7 +89,8 @@ class Robot:
         self.exploded = False
         """The simulation went non-finite or unstable since the last reset (a fall)."""
         self.step_count = 0
-        """Control steps since the last reset (the stride clock reads it)."""
+        """Control steps since the last reset: the robot's clock, which the stride clock reads (the
+        rollout's step index t is `step_count` before step t and t + 1 after it)."""
         feet = c.privileged.get("foot_bodies", [])
         self.foot_body_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, b) for b in feet]
         if -1 in self.foot_body_ids:

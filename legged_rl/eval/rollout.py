@@ -5,14 +5,20 @@ Each control step, in this order: the schedule sets the command; the policy obse
 scorers' `before_step`; the physics steps; scorers' `after_step`; MCAP log and video frame; a push
 when one is due; then the episode ends if the robot fell ("fell") or the schedule is done
 ("finished"), else after `max_steps` ("timeout").
+
+One step index t runs through the loop (0 = the episode's first control step): the schedule, the
+policy (a motion prompt's z row), the scorers, the log and the video all read that t, each hook of
+a step the same one, so an offset between them is a choice stated where it is made (a motion
+prompt's z_t aims at frame t + 1: `prompt_motion.py`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from legged_rl.eval.episode import Episode
 from legged_rl.eval.foxglove import log_body_frames
 from legged_rl.eval.policy import Policy
 from legged_rl.eval.robot import Robot
@@ -41,27 +47,6 @@ class Pushes:
     def apply(self, robot: Robot) -> None:
         angle = self.rng.uniform(-np.pi, np.pi)
         robot.push(self.speed_mps * np.array([np.cos(angle), np.sin(angle)]))
-
-
-@dataclass
-class Episode:
-    """How one episode went: its end, and each scorer's dict (in the scorers' order)."""
-
-    index: int
-    steps: int
-    """Control steps simulated."""
-    outcome: str
-    """"fell", "finished" (the schedule's end reached) or "timeout"."""
-    pushes: int
-    survival_time_s: float
-    exploded: bool = False
-    """The simulation went non-finite or unstable (the episode counts as "fell")."""
-    scores: list[dict] = field(default_factory=list)
-
-    @property
-    def metrics(self) -> dict:
-        """Every scorer's metrics in one dict."""
-        return {k: v for score in self.scores for k, v in score.items()}
 
 
 def episode_streams(seed: int, episode: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -101,14 +86,14 @@ def rollout(
         steps, kicks, outcome = 0, 0, "timeout"
         for step in range(max_steps):
             robot.command = np.array(schedule.command(step, robot), dtype=np.float64)
-            action = policy.act(policy.observe(robot.state()))
+            action = policy.act(policy.observe(robot.state()), step)
             for scorer in scorers:
-                scorer.before_step(robot, policy)
+                scorer.before_step(robot, policy, step)
             robot.step(action)
-            steps += 1
+            steps = step + 1  # simulated so far
             global_step += 1
             for scorer in scorers:
-                scorer.after_step(robot)
+                scorer.after_step(robot, step)
             if log is not None:
                 log_step(log, robot, schedule, index, step, action, global_step)
             if video is not None and index == 0:
@@ -160,6 +145,6 @@ def log_step(
         {**head, "names": robot.contract.joint_names, "q": d.qpos[robot.joints.qpos_adr].tolist()},
         log_time_ns=t_ns,
     )
-    log.record("/command", {**head, **schedule.log_fields(robot.command)}, log_time_ns=t_ns)
+    log.record("/command", {**head, **schedule.log_fields(robot.command, step)}, log_time_ns=t_ns)
     log.record("/action", {**head, "action": action.tolist()}, log_time_ns=t_ns)
     log_body_frames(log, robot.model, d.qpos, t_ns)

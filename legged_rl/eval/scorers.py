@@ -1,10 +1,10 @@
 """Scorers: per-step metrics accumulated over an episode, summarised per episode and per report.
 
-The rollout calls each scorer's hooks in order every control step; `score` turns an episode into a
-dict of metrics (the report's `per_episode` rows merge every scorer's), and `summarise` turns the
-episodes' dicts into the report's headline numbers (by default each metric's mean over episodes).
-A command kind registers the scorer of its command in `kinds.py`, built as `Scorer(params)`; the
-others here apply to any kind. numpy only.
+The rollout calls each scorer's hooks in order every control step, with that step's index t (0 =
+the episode's first); `score` turns an episode into a dict of metrics (the report's `per_episode`
+rows merge every scorer's), and `summarise` turns the episodes' dicts into the report's headline
+numbers (by default each metric's mean over episodes). A command kind registers the scorer of its
+command in `kinds.py`, built as `Scorer(params)`; the others here apply to any kind. numpy only.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from legged_rl.eval.episode import Episode
     from legged_rl.eval.policy import Policy
     from legged_rl.eval.robot import Robot
-    from legged_rl.eval.rollout import Episode
 
 
 class Scorer:
@@ -25,11 +25,11 @@ class Scorer:
     def reset(self, robot: Robot) -> None:
         """An episode starts (after the robot and the schedule reset)."""
 
-    def before_step(self, robot: Robot, policy: Policy) -> None:
-        """The policy has acted on this step's observation; the physics has not stepped yet."""
+    def before_step(self, robot: Robot, policy: Policy, step: int) -> None:
+        """The policy has acted on step `step`'s observation; the physics has not stepped yet."""
 
-    def after_step(self, robot: Robot) -> None:
-        """The control step has been simulated (before any push and the fall check)."""
+    def after_step(self, robot: Robot, step: int) -> None:
+        """Control step `step` has been simulated (before any push and the fall check)."""
 
     def score(self, episode: Episode) -> dict:
         """This episode's metrics, from what the hooks accumulated and how the episode ended."""
@@ -66,29 +66,6 @@ class SurvivalScorer(Scorer):
         }
 
 
-class VelocityScorer(Scorer):
-    """The `velocity` kind: RMSE of the base's planar velocity (m/s) and yaw rate (rad/s) against
-    the command, over every simulated step."""
-
-    def __init__(self, params: dict | None = None) -> None:
-        self.lin_sq: list[float] = []
-        self.yaw_sq: list[float] = []
-
-    def reset(self, robot: Robot) -> None:
-        self.lin_sq, self.yaw_sq = [], []
-
-    def after_step(self, robot: Robot) -> None:
-        lin, yaw_rate = robot.base_velocity()
-        self.lin_sq.append(float(np.sum((lin - robot.command[:2]) ** 2)))
-        self.yaw_sq.append((yaw_rate - robot.command[2]) ** 2)
-
-    def score(self, episode: Episode) -> dict:
-        return {
-            "lin_vel_rmse_mps": float(np.sqrt(np.mean(self.lin_sq))),
-            "yaw_rate_rmse_radps": float(np.sqrt(np.mean(self.yaw_sq))),
-        }
-
-
 class EffortScorer(Scorer):
     """Mean absolute joint torque (N·m) and mean mechanical power sum |τ·q̇| (W) of the policy joints,
     over every physics substep: τ is the torque the actuators applied during the substep (the PD law
@@ -101,7 +78,7 @@ class EffortScorer(Scorer):
     def reset(self, robot: Robot) -> None:
         self.torque_abs, self.power = [], []
 
-    def after_step(self, robot: Robot) -> None:
+    def after_step(self, robot: Robot, step: int) -> None:
         tau = robot.joint_torque()  # (substeps, joints)
         self.torque_abs.append(np.mean(np.abs(tau), axis=1))
         self.power.append(np.sum(np.abs(tau * robot.substep_joint_vel), axis=1))
@@ -124,7 +101,7 @@ class EstimateScorer(Scorer):
     def reset(self, robot: Robot) -> None:
         self.estimate_sq, self.truth_sq = [], []
 
-    def before_step(self, robot: Robot, policy: Policy) -> None:
+    def before_step(self, robot: Robot, policy: Policy, step: int) -> None:
         if policy.estimate is not None:  # scored against the state the policy observed
             truth = policy.true_estimates(robot.state())
             self.estimate_sq.append(float(np.sum((policy.estimate - truth) ** 2)))

@@ -1,6 +1,6 @@
 """The sim2sim evaluator: an exported policy in plain MuJoCo C, one env, onnxruntime, no torch.
 
-Everything it needs comes from the ONNX metadata contract (`contract.py`): the policy
+Everything it needs comes from the ONNX metadata contract (`legged_rl/contract/`): the policy
 (`policy.py`) rebuilds its observations term by term, the robot (`robot.py`) maps joints by name
 and imposes the contract's PD law, and one loop (`rollout.py`) runs every protocol. The plain
 evaluation here commands the policy with its command kind's schedule (velocity: seeded random
@@ -18,16 +18,10 @@ import mujoco
 import numpy as np
 
 from legged_rl.atomic import atomic_output, atomic_write_json, partial_path
+from legged_rl.contract.rules import MAX_DURATION_S, MAX_EPISODES, ContractError, is_int, is_number
+from legged_rl.contract.schema import Contract
 from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
-from legged_rl.eval.contract import (
-    MAX_DURATION_S,
-    MAX_EPISODES,
-    Contract,
-    ContractError,
-    is_int,
-    is_number,
-)
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
 from legged_rl.eval.perturbation import Perturbation
@@ -117,7 +111,8 @@ class Sim2Sim:
         return self.policy.observe(self.robot.state())
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy.act(obs)
+        """The action of the step the robot is about to take (its `step_count`, the step index)."""
+        return self.policy.act(obs, self.robot.step_count)
 
     def true_estimates(self) -> np.ndarray:
         return self.policy.true_estimates(self.robot.state())
@@ -142,7 +137,7 @@ class EvalSettings:
     """An FB policy: the name of the contract's prompt to run it with (its z, or a motion prompt's
     z of each step)."""
     goal_threshold: float = GOAL_THRESHOLD
-    """A goal prompt counts as reached once ||B(s) - z|| / sqrt(d) is below this."""
+    """A goal prompt counts as reached once its z-space distance ||B(s) - z|| / sqrt(d) is below this."""
     perturbation: Perturbation = field(default_factory=Perturbation)
     """What is changed about the robot (physics step, friction, payload, gains, latency)."""
 

@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from legged_rl.contract.rules import is_number
+from legged_rl.contract.schema import Contract
+from legged_rl.contract.velocity import VELOCITY_AXES
 from legged_rl.errors import UserError
-from legged_rl.eval.contract import Contract, is_number
 from legged_rl.eval.kinds import require_kind
 from legged_rl.eval.perturbation import Perturbation
-from legged_rl.eval.schedules import VELOCITY_AXES
 from legged_rl.eval.sim2sim import EvalSettings, evaluate, load_policy, write_report
 
 FROM_CONTRACT = "contract.success"

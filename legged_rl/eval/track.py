@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from legged_rl.contract.rules import is_int, is_number
 from legged_rl.errors import UserError
-from legged_rl.eval.contract import is_int, is_number
+from legged_rl.eval.episode import Episode
 from legged_rl.eval.kinds import require_kind
 from legged_rl.eval.robot import Robot
-from legged_rl.eval.rollout import Episode, Pushes, rollout
-from legged_rl.eval.schedules import HeadingSchedule
-from legged_rl.eval.scorers import EstimateScorer, Scorer, VelocityScorer
+from legged_rl.eval.rollout import Pushes, rollout
+from legged_rl.eval.scorers import EstimateScorer, Scorer
 from legged_rl.eval.sim2sim import (
     Sim2Sim,
     check_duration,
@@ -30,6 +30,7 @@ from legged_rl.eval.sim2sim import (
     report_name,
     write_report,
 )
+from legged_rl.eval.velocity import HeadingSchedule, VelocityScorer
 from legged_rl.terrain import TerrainConfig, TerrainGrid
 
 
@@ -111,7 +112,7 @@ class TrackProgressScorer(Scorer):
     def reset(self, robot: Robot) -> None:
         self.x_m = float(robot.base_position()[0])
 
-    def after_step(self, robot: Robot) -> None:
+    def after_step(self, robot: Robot, step: int) -> None:
         self.x_m = float(robot.base_position()[0])
 
     def score(self, episode: Episode) -> dict:

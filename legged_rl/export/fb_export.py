@@ -23,15 +23,11 @@ from torch import nn
 from legged_rl.algos.fb.agent import FBAgent
 from legged_rl.algos.fb.config import FBAlgoConfig
 from legged_rl.checkpoint import load_checkpoint
-from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
-from legged_rl.eval.contract import (
-    PROMPT_KINDS,
-    Contract,
-    ContractError,
-    validate_motion_reference,
-    validate_prompt_z,
-)
+from legged_rl.contract.prompt import PROMPT_KINDS, validate_motion_reference, validate_prompt_z
+from legged_rl.contract.rules import ContractError
+from legged_rl.contract.schema import Contract
+from legged_rl.errors import UserError, one_line
 from legged_rl.export.onnx_export import build_contract, stage_onnx
 from legged_rl.train import latest_checkpoint, load_run_config, make_env
 
@@ -81,9 +77,12 @@ def group_widths(cfg: TrainConfig, env) -> dict[str, int]:
     """Widths of the env's policy group (the actor's input) and backward group (B's)."""
     sizes = {
         group: sum(int(env.observation_terms[t.name](env).shape[-1]) for t in terms)
-        for group, terms in (("obs", cfg.task.policy_obs), ("goal", cfg.task.backward_obs))
+        for group, terms in (
+            ("obs", cfg.task.group_terms("policy")),
+            ("goal", cfg.task.group_terms("backward")),
+        )
     }
-    return {"obs": sizes["obs"] * cfg.task.history_length, "goal": sizes["goal"]}
+    return {"obs": sizes["obs"] * cfg.task.history_length_of("policy"), "goal": sizes["goal"]}
 
 
 # ----- the agent from a checkpoint -----
@@ -136,7 +135,7 @@ def fb_contract(cfg: TrainConfig, env, backward_file: str, prompts: dict) -> Con
                 "scale": t.scale,
                 "clip": t.clip,
             }
-            for t in cfg.task.backward_obs
+            for t in cfg.task.group_terms("backward")
         ],
     }
     if getattr(cfg.task, "hand_sites", None):

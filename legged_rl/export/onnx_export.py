@@ -23,12 +23,13 @@ from rsl_rl.utils import resolve_callable
 
 from legged_rl.algorithms import get_algorithm
 from legged_rl.checkpoint import load_checkpoint, partial_path
-from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig
+from legged_rl.contract.schema import CONTRACT_VERSION, Contract
+from legged_rl.contract.velocity import VELOCITY_AXES, success_block
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.eval.contract import CONTRACT_VERSION, VELOCITY_AXES, Contract, success_block
+from legged_rl.errors import UserError, one_line
 from legged_rl.train import latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
@@ -43,6 +44,8 @@ def _outputs_estimates(cfg: TrainConfig) -> bool:
 
 def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
     robot, task = cfg.robot, cfg.task
+    if task.observations["policy"].shape:
+        raise UserError("the contract has no 2-D observation yet: export needs a flat policy group")
     observation = [
         {
             "name": t.name,
@@ -50,7 +53,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
             "scale": t.scale,
             "clip": t.clip,
         }
-        for t in task.policy_obs
+        for t in task.group_terms("policy")
     ]
     contract = Contract(
         version=CONTRACT_VERSION,
@@ -68,7 +71,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         sim_dt_s=robot.sim_dt_s,
         integrator=robot.integrator,
         observation=observation,
-        history_length=task.history_length,
+        history_length=task.history_length_of("policy"),
         command=command_block(cfg, env),
         init_base_height_m=robot.init_base_height_m,
         min_base_height_m=robot.min_base_height_m,
@@ -77,7 +80,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         gait_period_s=task.gait_period_s,
         estimates=[
             {"name": t.name, "size": int(obs_terms.ALL_TERMS[t.name](env).shape[-1]), "scale": t.scale}
-            for t in task.estimator_obs
+            for t in task.group_terms("estimator_target")
         ]
         if _outputs_estimates(cfg)
         else [],

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from legged_rl.compose import one_line
+from legged_rl.errors import one_line
 from legged_rl.motion.clip import MotionClip, MotionError
 
 HUMAN_SUFFIXES = (".txt", ".bvh")

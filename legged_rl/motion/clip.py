@@ -19,19 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from legged_rl.compose import UserError, one_line
+from legged_rl.errors import one_line
 from legged_rl.motion import fk
+from legged_rl.motion.errors import MotionError  # here too: importers take it from the clip module
 
 FORMAT_VERSION = 1
 QUAT_NORM_TOL = 1e-3
 """How far from 1 a stored quaternion's norm may be."""
 REQUIRED_HEADER = ("source", "licence", "attribution", "made_by", "robot_model")
-
-
-class MotionError(UserError):
-    """A motion file or clip that cannot be used: a one-line message naming the file and the problem.
-
-    A `UserError` (so a `ValueError`): the command line prints it as one line and exits 2."""
 
 
 _NAME_FIELDS = ("joint_names", "body_names")

@@ -15,7 +15,7 @@ from pathlib import Path
 import mujoco
 
 from legged_rl.config import REPO_ROOT
-from legged_rl.motion.clip import MotionError
+from legged_rl.motion.errors import MotionError
 
 MOTION_DIR_ENV = "LEGGED_RL_MOTION_DIR"
 

@@ -13,70 +13,23 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from legged_rl.terms.observations import quat_multiply
+from legged_rl.motion.errors import MotionError
+from legged_rl.terms import quat
 
+# --- quaternions (w x y z): the shared array code of `legged_rl.terms.quat` -------------------------
 
-def _error(message: str) -> Exception:
-    from legged_rl.motion.clip import MotionError  # clip imports this module
-
-    return MotionError(message)
-
-
-# --- quaternions (w x y z) -------------------------------------------------------------------------
-
-
-def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """`q / |q|` over the last axis."""
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (the inverse of a unit quaternion)."""
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-quat_mul = quat_multiply
-"""Hamilton product `a * b` (apply `b`, then `a`), broadcast over leading axes (the shared terms')."""
-
-
-def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, rad) of the shortest rotation that `q` or `-q` describes."""
-    q = np.where(q[..., :1] < 0.0, -q, q)  # q and -q are one rotation: take the angle <= pi
-    w, v = q[..., 0], q[..., 1:]
-    n = np.linalg.norm(v, axis=-1)
-    angle = 2.0 * np.arctan2(n, w)
-    small = n < 1e-12
-    scale = np.where(small, 2.0 / np.maximum(w, 1e-12), angle / np.where(small, 1.0, n))
-    return v * scale[..., None]
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices `(..., 3, 3)` of unit quaternions `(..., 4)`."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=-2,
-    )
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray | float) -> np.ndarray:
-    """Spherical linear interpolation on the shortest path, `alpha` in [0, 1] broadcast over the
-    leading axes; `alpha = 0` returns `q0` itself (to rounding)."""
-    alpha = np.asarray(alpha, dtype=float)[..., None]
-    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(dot < 0.0, -q1, q1)
-    dot = np.abs(dot)
-    theta = np.arccos(np.clip(dot, -1.0, 1.0))
-    sin_theta = np.sin(theta)
-    near = sin_theta < 1e-6  # nearly equal: the linear blend is exact to rounding
-    safe = np.where(near, 1.0, sin_theta)
-    w0 = np.where(near, 1.0 - alpha, np.sin((1.0 - alpha) * theta) / safe)
-    w1 = np.where(near, alpha, np.sin(alpha * theta) / safe)
-    return quat_normalize(w0 * q0 + w1 * q1)
+quat_normalize = quat.quat_normalize
+"""`q / |q|` over the last axis."""
+quat_conj = quat.quat_conjugate
+"""Conjugate (the inverse of a unit quaternion)."""
+quat_mul = quat.quat_multiply
+"""Hamilton product `a * b` (apply `b`, then `a`), broadcast over leading axes."""
+quat_to_rotvec = quat.quat_to_axis_angle
+"""Rotation vector (axis * angle, rad) of the shortest rotation that `q` or `-q` describes."""
+quat_to_mat = quat.quat_to_matrix
+"""Rotation matrices `(..., 3, 3)` of unit quaternions `(..., 4)`."""
+slerp = quat.slerp
+"""Spherical linear interpolation on the shortest path (`alpha = 0` returns `q0` to rounding)."""
 
 
 # --- finite differences ----------------------------------------------------------------------------
@@ -108,7 +61,7 @@ def free_joint_qpos_adr(model: mujoco.MjModel) -> int:
     """qpos address of the model's floating base (its first free joint)."""
     free = np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)
     if free.size == 0:
-        raise _error("the model has no free joint: a motion clip needs a floating base")
+        raise MotionError("the model has no free joint: a motion clip needs a floating base")
     return int(model.jnt_qposadr[free[0]])
 
 
@@ -122,11 +75,11 @@ def joint_ids(model: mujoco.MjModel, joint_names: Sequence[str]) -> np.ndarray:
             unknown.append(name)
             continue
         if int(joint.type[0]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
-            raise _error(f"joint '{name}' is not a hinge or slide joint")
+            raise MotionError(f"joint '{name}' is not a hinge or slide joint")
         ids.append(int(joint.id))
     if unknown:
         shown = ", ".join(unknown[:5]) + (" ..." if len(unknown) > 5 else "")
-        raise _error(f"{len(unknown)} joint name(s) not in the robot model: {shown}")
+        raise MotionError(f"{len(unknown)} joint name(s) not in the robot model: {shown}")
     return np.asarray(ids, dtype=int)
 
 
@@ -145,7 +98,7 @@ def default_body_names(model: mujoco.MjModel) -> list[str]:
 def body_ids(model: mujoco.MjModel, body_names: Sequence[str]) -> np.ndarray:
     unknown = [n for n in body_names if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) < 0]
     if unknown:
-        raise _error(f"body name(s) not in the robot model: {', '.join(unknown[:5])}")
+        raise MotionError(f"body name(s) not in the robot model: {', '.join(unknown[:5])}")
     return np.asarray([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) for n in body_names])
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from legged_rl.compose import one_line
+from legged_rl.errors import one_line
 from legged_rl.motion.clip import QUAT_NORM_TOL, MotionClip, MotionError, from_joint_trajectory
 from legged_rl.motion.data import G1, load_model
 

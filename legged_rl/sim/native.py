@@ -1,4 +1,4 @@
-"""The native physics backend: N MuJoCo C simulations on mjbatch's C++ thread pool.
+"""The native physics backend: N MuJoCo C simulations on `mujoco.batch`'s C++ thread pool.
 
 One `step(nstep=substeps)` call per control step keeps every physics substep inside C. All arrays
 are live `(num_envs, ...)` numpy views; the env wraps them with `torch.from_numpy` (no copy).
@@ -10,7 +10,7 @@ import os
 
 import mujoco
 import numpy as np
-from mjbatch import Batch
+from mujoco.batch import Batch
 
 UNSTABLE_WARNINGS = [
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -30,14 +30,14 @@ class NativeBackend:
         threads = num_threads or os.cpu_count() or 1
         self.model = model
         self.num_envs = num_envs
-        self.batch = Batch(model, num_envs, num_threads=min(threads, num_envs))
+        self.batch = Batch(model, num_envs, nthread=min(threads, num_envs))
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
         self.ctrl = self.batch.bind("ctrl")
         self.actuator_force = self.batch.bind("actuator_force")
         self.sensordata = self.batch.bind("sensordata")
-        self.state = self.batch.bind("state")
-        self._warnings = self.batch.bind("warning")
+        self.state = self.batch.state
+        self._warnings = self.batch.warning
         self._warning_counts = self._warnings[:, UNSTABLE_WARNINGS, 0].copy()
         self._expanded = False
 
@@ -49,15 +49,16 @@ class NativeBackend:
 
     def reset(self, ids: np.ndarray, keyframe: int = -1) -> None:
         """Reset the given envs to the model's qpos0 (or a keyframe)."""
-        self.batch.reset(np.ascontiguousarray(ids, dtype=np.int64), keyframe=keyframe)
+        self.batch.reset(np.sort(np.asarray(ids, dtype=np.int64)), keyframe=keyframe)
 
     def reset_to(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Reset envs `ids` and start them from the given (len(ids), nq) / (len(ids), nv) state,
         forwarded so their derived quantities (sensors) describe the new state."""
-        self.reset(ids)
+        ordered = np.sort(np.asarray(ids, dtype=np.int64))  # mujoco.batch takes sorted unique ids
+        self.batch.reset(ordered, stage=mujoco.mjtStage.mjSTAGE_NONE)
         self.qpos[ids] = qpos
         self.qvel[ids] = qvel
-        self.batch.forward(np.ascontiguousarray(np.sort(ids), dtype=np.int64))
+        self.batch.forward(ordered)
 
     def set_qvel(self, ids: np.ndarray, qvel: np.ndarray) -> None:
         """Overwrite the velocities of envs `ids` (e.g. a push), keeping the rest of their state."""

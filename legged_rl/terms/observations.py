@@ -24,6 +24,14 @@ from typing import Any
 
 from array_api_compat import array_namespace
 
+from legged_rl.terms.quat import (  # noqa: F401  (re-exported: the evaluator's motion terms use them)
+    gravity_in_body,
+    quat_conjugate,
+    quat_multiply,
+    rotate_inverse,
+    rotation_matrix_first_two_columns,
+)
+
 KINDS = ("proprioceptive", "exteroceptive", "command", "privileged")
 """What a term measures: the robot's own sensors, its view of the world, the operator's or the
 reference's command, or simulator truth (critic and teachers only)."""
@@ -61,63 +69,6 @@ def observation_term(kind: str, command: str | None = None) -> Callable:
     return register
 
 
-# ----- array helpers (w, x, y, z quaternions; any leading shape) -----
-def rotate_inverse(quat, vec):
-    """Express world-frame vectors `vec` (..., 3) in the frame of unit quaternions `quat` (..., 4)."""
-    xp = array_namespace(quat, vec)
-    w, u = quat[..., :1], quat[..., 1:]
-    return (
-        vec * (2.0 * w * w - 1.0)
-        - 2.0 * w * _cross(xp, u, vec)
-        + 2.0 * u * xp.sum(u * vec, axis=-1, keepdims=True)
-    )
-
-
-def quat_conjugate(q):
-    xp = array_namespace(q)
-    return xp.concat([q[..., :1], -q[..., 1:]], axis=-1)
-
-
-def quat_multiply(a, b):
-    """Hamilton product a ⊗ b of (..., 4) quaternions."""
-    xp = array_namespace(a, b)
-    aw, ax, ay, az = (a[..., i] for i in range(4))
-    bw, bx, by, bz = (b[..., i] for i in range(4))
-    return xp.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
-def rotation_matrix_first_two_columns(q):
-    """(..., 6): the first two columns of the rotation matrix of `q`, row by row
-    [R00, R01, R10, R11, R20, R21]: a continuous orientation code (identity: 1, 0, 0, 1, 0, 0)."""
-    xp = array_namespace(q)
-    w, x, y, z = (q[..., i] for i in range(4))
-    return xp.stack(
-        [
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-        ],
-        axis=-1,
-    )
-
-
-def _cross(xp, a, b):
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return xp.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
 # ----- proprioceptive -----
 @observation_term("proprioceptive")
 def base_ang_vel(s):
@@ -127,10 +78,7 @@ def base_ang_vel(s):
 
 @observation_term("proprioceptive")
 def projected_gravity(s):
-    xp = array_namespace(s.base_quat)
-    down = xp.zeros_like(s.base_quat[..., 1:])
-    down[..., 2] = -1.0
-    return rotate_inverse(s.base_quat, down)
+    return gravity_in_body(s.base_quat)
 
 
 @observation_term("proprioceptive")

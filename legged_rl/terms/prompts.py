@@ -2,8 +2,8 @@
 
 A reward prompt asks a trained FB agent for z = normalise(sum_i r(s'_i) B(s'_i)) over buffer states;
 the same function then scores the prompted policy in the env, and is the reward a PPO baseline of
-that prompt trains on (`task.reward_prompt`). Each function reads a dict of named raw features,
-the terms of the task's `backward_obs` with their scales divided out (`split_features`):
+that prompt trains on (`task.reward_prompt`). Each function reads a dict of named raw features, the
+terms of the task's backward group (`task.observations.backward`), scales divided out (`split_features`):
 
   base_lin_vel (..., 3) m/s and base_ang_vel (..., 3) rad/s in the base frame;
   projected_gravity (..., 3) unit vector; base_height (..., 1) m above the terrain;
@@ -177,5 +177,5 @@ def resolve_prompt(name: str, prompts: Mapping[str, Any], features: Sequence[str
     if features is not None:
         lacking = sorted(set(spec.features) - set(features))
         if lacking:
-            raise UserError(f"prompt '{name}': {spec.name} reads {lacking}, which task.backward_obs lacks")
+            raise UserError(f"prompt '{name}': {spec.name} reads {lacking}, which the backward group lacks")
     return partial(spec.fn, **{k: float(v) for k, v in params.items()})

@@ -257,9 +257,9 @@ class TerrainGrid:
         remove the worldbody's plane geoms (the floor).
 
         The terrain geom takes the first plane's contact parameters (contype, conaffinity, condim,
-        friction, solref, solimp, solmix, priority, margin, gap) and its look (material, rgba,
-        group); without a plane, MuJoCo's defaults. Explicit contact pairs and geom sensors that
-        named a removed plane name the terrain instead.
+        friction, solref, solimp, priority, margin, gap; MuJoCo 4 has no solmix) and its look
+        (material, rgba, group); without a plane, MuJoCo's defaults. Explicit contact pairs and geom
+        sensors that named a removed plane name the terrain instead.
         """
         if any(g.name == name for g in spec.geoms) or any(h.name == name for h in spec.hfields):
             raise ValueError(f"the model already has a geom or hfield named '{name}'")
@@ -280,7 +280,6 @@ class TerrainGrid:
                 "friction",
                 "solref",
                 "solimp",
-                "solmix",
                 "priority",
                 "margin",
                 "gap",

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import torch
 
-from legged_rl.compose import UserError
 from legged_rl.config import REPO_ROOT
+from legged_rl.errors import UserError
 from legged_rl.motion.data import MOTION_DIR_ENV, motion_data_dir
 from tasks.tracking.tracking import RobotReference, reference_state
 

@@ -1,7 +1,8 @@
 """Reward-free tasks for forward-backward (FB) agents, with named reward prompts.
 
 An FB agent trains on this env without task rewards: it reads the `policy` group (actor and F) and
-the `backward` group (B, and what prompt rewards are computed from: `task.backward_obs`, noise-free).
+the `backward` group (B, and what prompt rewards are computed from: `task.observations.backward`,
+noise-free), both declared in the task's config like any other group.
 Afterwards it is prompted with the rewards of `task.prompts` (`legged_rl.terms.prompts`), computed from
 stored backward observations (`FBTask.prompt_reward_of`) or from the env's current step
 (`FBTask.prompt_reward`). With `task.reward_prompt` set, the env's reward is that prompt's reward
@@ -17,13 +18,14 @@ from __future__ import annotations
 
 import torch
 
-from legged_rl.compose import UserError
 from legged_rl.config import TrainConfig, without_clip_starts
-from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.envs.observations import hand_height
+from legged_rl.errors import UserError
 from legged_rl.sim.model import SensorRequest
 from legged_rl.terms.prompts import resolve_prompt, split_features
+from legged_rl.terms.registry import reward_weights
 from tasks.fb.expert import (
     ENCODE_ENVS,
     ExpertMotions,
@@ -32,7 +34,6 @@ from tasks.fb.expert import (
     encode_reference,
     expand_clips,
 )
-from tasks.locomotion import rewards
 from tasks.tracking.tracking import RobotReference, reference_state
 
 BACKWARD_GROUP = "backward"
@@ -70,39 +71,37 @@ class PromptCommand(CommandTerm):
         return {"kind": "prompt", "params": {}}
 
 
-def hand_height(env: FBTask) -> torch.Tensor:
-    """(num_envs, H) height of each of `task.hand_sites` above the terrain under it (privileged)."""
-    pos = env.sensordata[:, env.hand_pos_idx]
-    return pos[..., 2] - env.terrain.height_at(pos[..., :2])
-
-
 class FBTask(LeggedEnv):
-    # Regularisers only (none reads a command): a task may weight them in `rewards`; FB uses none.
-    reward_functions = {name: getattr(rewards, name) for name in rewards.REGULARISERS}
     observation_functions = {"hand_height": hand_height}
+    """`hand_height`: the height of each of `task.hand_sites` above the terrain under it (privileged)."""
 
     def __init__(self, cfg: TrainConfig, num_envs: int | None = None) -> None:
         task = cfg.task
-        if not task.backward_obs:
-            raise UserError("an FB task needs task.backward_obs (what B reads)")
-        if BACKWARD_GROUP in task.observation_groups:
+        backward = task.observations.get(BACKWARD_GROUP)
+        if backward is None or not backward.terms:
+            raise UserError(f"an FB task needs task.observations.{BACKWARD_GROUP} (what B reads)")
+        if backward.noise or backward.shape:
             raise UserError(
-                f"task.observation_groups may not name '{BACKWARD_GROUP}': task.backward_obs is it"
+                f"task.observations.{BACKWARD_GROUP} is flat and noise-free (prompts read it raw)"
             )
-        features = [term.name for term in task.backward_obs]
+        names = {t.name for group in task.observations.values() for t in group.terms}
+        if "hand_height" in names and not task.hand_sites:
+            raise UserError("observation term 'hand_height' needs task.hand_sites")
+        features = [term.name for term in backward.terms]
         self.prompt_functions = {name: resolve_prompt(name, task.prompts, features) for name in task.prompts}
         """Each configured prompt's reward, bound to its parameters: features -> (...,)."""
         if task.reward_prompt:
             resolve_prompt(task.reward_prompt, task.prompts)
-            weighted = sorted(k for k, w in task.rewards.items() if w != 0.0)
+            weighted = sorted(reward_weights(task.rewards))
             if weighted:
                 raise UserError(
                     f"task.reward_prompt trains on the prompt's reward alone: task.rewards must be"
                     f" empty (it weights {weighted})"
                 )
         super().__init__(cfg, num_envs)
-        self.backward_widths = self._term_widths(task.backward_obs)
-        """Width of each `task.backward_obs` term in the backward group, in order (for split_features)."""
+        self.backward_terms = task.group_terms(BACKWARD_GROUP)
+        self.backward_widths = self.term_widths(self.backward_terms)
+        """Width of each term of the backward group, in order (for split_features)."""
         self.prompt_sums = {name: torch.zeros(self.num_envs, dtype=torch.float64) for name in task.prompts}
         self._step_prompt_rewards: dict[str, torch.Tensor] = {}
 
@@ -123,28 +122,16 @@ class FBTask(LeggedEnv):
         return [*super().sensors(), *hands]
 
     @property
+    def hand_pos(self) -> torch.Tensor:
+        """(num_envs, H, 3) world positions of `task.hand_sites` (what `hand_height` reads)."""
+        return self.sensordata[:, self.hand_pos_idx]
+
+    @property
     def hand_pos_idx(self) -> torch.Tensor:
         """(H, 3) sensordata columns of the hand sites' world positions."""
         if not hasattr(self, "_hand_pos_idx"):
             self._hand_pos_idx = self._sensor_adr([f"{s}_pos" for s in self.task_cfg.hand_sites], 3)
         return self._hand_pos_idx
-
-    def _check_obs_terms(self) -> None:
-        super()._check_obs_terms()
-        known = self.observation_terms
-        for term in self.task_cfg.backward_obs:
-            if term.name not in known:
-                raise UserError(f"unknown observation term '{term.name}' in task.backward_obs")
-            if obs_terms.command_kind_of(term.name) is not None:
-                raise UserError(f"task.backward_obs term '{term.name}' reads a command; an FB task has none")
-        names = {t.name for g in (self.task_cfg.policy_obs, self.task_cfg.backward_obs) for t in g}
-        if "hand_height" in names and not self.task_cfg.hand_sites:
-            raise UserError("observation term 'hand_height' needs task.hand_sites")
-
-    def _observations(self, policy: torch.Tensor, final: bool = False):
-        groups = super()._observations(policy, final)
-        groups[BACKWARD_GROUP] = self.backward_observation()
-        return groups
 
     def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
         total = super()._reward(fell, exploded)  # the weighted `rewards` (none for FB)
@@ -171,12 +158,12 @@ class FBTask(LeggedEnv):
     # ----- the FB side -----
     def backward_observation(self) -> torch.Tensor:
         """(num_envs, sum(backward_widths)) float32: the `backward` group of the current state."""
-        return self._observe(self.task_cfg.backward_obs, noise=False)
+        return self.observe_group(BACKWARD_GROUP)
 
     def backward_features(self, backward_obs: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """{term name: (..., width) float64 raw value} of `backward_obs` (default: the current state's)."""
         obs = self.backward_observation() if backward_obs is None else backward_obs
-        return split_features(obs.double(), self.task_cfg.backward_obs, self.backward_widths)
+        return split_features(obs.double(), self.backward_terms, self.backward_widths)
 
     def prompt_reward(self, name: str) -> torch.Tensor:
         """(num_envs,) float64 reward in [0, 1] of the configured prompt `name` at the state the last
@@ -198,9 +185,7 @@ class FBTask(LeggedEnv):
             if isinstance(backward_obs, torch.Tensor)
             else backward_obs.astype("float64")
         )
-        return self.prompt_functions[name](
-            split_features(obs, self.task_cfg.backward_obs, self.backward_widths)
-        )
+        return self.prompt_functions[name](split_features(obs, self.backward_terms, self.backward_widths))
 
     def expert_references(self) -> list[tuple[str, RobotReference]]:
         """The expert set, `task.expert_clips` less `task.heldout_clips`, at the control rate, by clip
@@ -227,7 +212,3 @@ class FBTask(LeggedEnv):
         ref = RobotReference.load(self, str(path))
         rows = encode_reference(self, ref)
         return rows, {"joint_pos": ref.joint_pos, "root_pos": ref.root_pos, "root_quat": ref.root_quat}
-
-    def _term_widths(self, terms) -> list[int]:
-        by_name = self.observation_terms
-        return [int(by_name[term.name](self).shape[-1]) for term in terms]

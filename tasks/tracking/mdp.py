@@ -19,68 +19,27 @@ from __future__ import annotations
 
 import torch
 
-from legged_rl.envs.math import yaw_angle, yaw_quat
-from legged_rl.terms.observations import quat_conjugate, quat_multiply
+from legged_rl.terms.quat import (
+    quat_conjugate,
+    quat_error_angle,
+    quat_multiply,
+    quat_to_axis_angle,  # noqa: F401  (re-exported for the tracking tests)
+    quat_to_matrix,  # noqa: F401
+    rotate,
+    rotate_inverse,
+    rotation_matrix_first_two_columns,
+    yaw_only,
+)
 
 # --------------------------------------------------------------------------------------------------
-# Quaternion helpers (w x y z, broadcasting over leading dimensions)
+# Quaternion helpers (w x y z, broadcasting over leading dimensions): the shared array code of
+# `legged_rl.terms.quat`, under the names these terms use.
 # --------------------------------------------------------------------------------------------------
 
-
-# The Hamilton product and the conjugate are the shared array code of the observation terms.
 quat_mul = quat_multiply
 quat_conj = quat_conjugate
-
-
-def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4), leading shapes broadcast: R(q) v."""
-    u, v = torch.broadcast_tensors(q[..., 1:], v)
-    uv = torch.cross(u, v, dim=-1)
-    return v + 2.0 * (q[..., :1] * uv + torch.cross(u, uv, dim=-1))
-
-
-def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Express world vectors v (..., 3) in the frames of unit quaternions q (..., 4): R(q)ᵀ v."""
-    return quat_rotate(quat_conj(q), v)
-
-
-def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    w, x, y, z = q.unbind(-1)
-    rows = [
-        torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], dim=-1),
-        torch.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], dim=-1),
-        torch.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], dim=-1),
-    ]
-    return torch.stack(rows, dim=-2)
-
-
-def yaw_only(q: torch.Tensor) -> torch.Tensor:
-    """The heading part (..., 4) of unit quaternions (..., 4): a rotation about world z by the yaw
-    of the body's x axis (same convention as Isaac Lab's `yaw_quat`)."""
-    return yaw_quat(yaw_angle(q))
-
-
-def quat_error_angle(q_ref: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    """Angle (...,) in [0, π] of the rotation between unit quaternions: 2·acos(|w|) of q_ref⁻¹ ⊗ q.
-
-    Computed as 2·atan2(|xyz|, |w|), the same value without acos's loss of precision near 0.
-    """
-    d = quat_mul(quat_conj(q_ref), q)
-    return 2.0 * torch.atan2(torch.linalg.vector_norm(d[..., 1:], dim=-1), d[..., 0].abs())
-
-
-def quat_to_axis_angle(q: torch.Tensor) -> torch.Tensor:
-    """Quaternion log (..., 3): rotation axis times angle in [0, π] (the shorter way round)."""
-    q = torch.where(q[..., :1] < 0, -q, q)
-    sin_half = torch.linalg.vector_norm(q[..., 1:], dim=-1, keepdim=True)
-    angle = 2.0 * torch.atan2(sin_half, q[..., :1])
-    # angle / sin(angle / 2) -> 2 / w for small angles; avoid 0 / 0.
-    small = sin_half < 1e-9
-    scale = torch.where(
-        small, 2.0 / q[..., :1], angle / torch.where(small, torch.ones_like(sin_half), sin_half)
-    )
-    return q[..., 1:] * scale
+quat_rotate = rotate
+quat_rotate_inverse = rotate_inverse
 
 
 def projected_gravity_z(quat: torch.Tensor) -> torch.Tensor:
@@ -198,30 +157,6 @@ def body_ang_vel_error_exp(
     return torch.exp(-err / sigma**2)
 
 
-def action_rate_l2(action: torch.Tensor, last_action: torch.Tensor) -> torch.Tensor:
-    """Penalty (weight < 0): Σ_j (a_j - a_prev_j)², (N, A) x2 -> (N,)."""
-    return (action - last_action).square().sum(-1)
-
-
-def soft_joint_limits(
-    lower: torch.Tensor, upper: torch.Tensor, factor: float = 0.9
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Joint limits (J,) shrunk about their midpoint to `factor` of their span (BeyondMimic's G1
-    uses Isaac Lab's soft_joint_pos_limit_factor = 0.9)."""
-    mid, half = (lower + upper) / 2, (upper - lower) / 2
-    return mid - factor * half, mid + factor * half
-
-
-def joint_limit_penalty(
-    joint_pos: torch.Tensor, soft_lower: torch.Tensor, soft_upper: torch.Tensor
-) -> torch.Tensor:
-    """Penalty (weight < 0): radians beyond the soft limits, summed over joints, (N, J) -> (N,);
-    limits (J,) or (N, J)."""
-    below = (soft_lower - joint_pos).clamp(min=0.0)
-    above = (joint_pos - soft_upper).clamp(min=0.0)
-    return (below + above).sum(-1)
-
-
 # --------------------------------------------------------------------------------------------------
 # Terminations (bool (N,)): tracking failures; strict ">" as in BeyondMimic's code
 # --------------------------------------------------------------------------------------------------
@@ -260,29 +195,14 @@ def end_effector_height_deviates(
 
 
 # --------------------------------------------------------------------------------------------------
-# Observations (BeyondMimic's policy and critic terms)
+# Observations (BeyondMimic's critic terms; the policy's are `legged_rl.terms.observations`)
 # --------------------------------------------------------------------------------------------------
-
-
-def anchor_pos_in_robot_anchor_frame(
-    ref_anchor_pos: torch.Tensor, robot_anchor_pos: torch.Tensor, robot_anchor_quat: torch.Tensor
-) -> torch.Tensor:
-    """Reference anchor position in the robot anchor's frame, (N, 3) (policy `motion_anchor_pos_b`)."""
-    return quat_rotate_inverse(robot_anchor_quat, ref_anchor_pos - robot_anchor_pos)
 
 
 def rotation_6d(quat: torch.Tensor) -> torch.Tensor:
     """First two columns of the rotation matrix, flattened row by row: (..., 4) -> (..., 6) as
     [R00, R01, R10, R11, R20, R21] (the layout of BeyondMimic's `matrix[..., :2].reshape`)."""
-    return quat_to_matrix(quat)[..., :2].flatten(-2)
-
-
-def anchor_ori_in_robot_anchor_frame(
-    ref_anchor_quat: torch.Tensor, robot_anchor_quat: torch.Tensor
-) -> torch.Tensor:
-    """Reference anchor orientation in the robot anchor's frame, q_robot⁻¹ ⊗ q_ref, as `rotation_6d`,
-    (N, 6) (policy `motion_anchor_ori_b`); identity reads [1, 0, 0, 1, 0, 0]."""
-    return rotation_6d(quat_mul(quat_conj(robot_anchor_quat), ref_anchor_quat))
+    return rotation_matrix_first_two_columns(quat)
 
 
 def body_pos_in_robot_anchor_frame(

@@ -3,8 +3,10 @@
 The reference is a command term (`MotionCommand`): it steps through the clip at the control rate,
 starts episodes on the reference (reference-state initialisation, with start phases drawn where
 the policy fails most: `AdaptiveStartSampler`), and says when the clip has run out. Rewards and
-terminations are BeyondMimic's (`tasks.tracking.mdp`); the observation terms the policy reads are
-the shared motion terms (`legged_rl.terms.observations`), so the evaluator computes the same ones.
+terminations are BeyondMimic's, registered terms the config chooses (`tasks/tracking/rewards.py`,
+`tasks/tracking/terminations.py`, their math in `tasks.tracking.mdp`); the observation terms the
+policy reads are the shared motion terms (`legged_rl.terms.observations`), so the evaluator computes
+the same ones.
 """
 
 from __future__ import annotations
@@ -14,15 +16,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from legged_rl.compose import UserError
 from legged_rl.config import REPO_ROOT, MotionConfig, TrainConfig
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
-from legged_rl.envs.math import rotate_inverse
+from legged_rl.errors import UserError
 from legged_rl.motion.cli import load_robot_clip
 from legged_rl.motion.clip import MotionClip
 from legged_rl.motion.lookup import resample
 from legged_rl.sim.model import SensorRequest
+from legged_rl.terms.quat import rotate_inverse
 from tasks.tracking import mdp
 from tasks.tracking.sampling import AdaptiveStartSampler
 
@@ -241,8 +243,6 @@ class TrackingTask(LeggedEnv):
             [self.tracked_bodies.index(b) for b in motion.end_effector_bodies]
         )
         super().__init__(cfg, num_envs)
-        lower, upper = self.joint_range[:, 0], self.joint_range[:, 1]
-        self.soft_lower, self.soft_upper = mdp.soft_joint_limits(lower, upper, self.task_cfg.soft_joint_limit)
 
     def make_command(self) -> MotionCommand:
         return MotionCommand(self, self.task_cfg.motion)
@@ -288,64 +288,6 @@ class TrackingTask(LeggedEnv):
             self.body_quat_w[:, 0],
         )
 
-    def terminated(self) -> torch.Tensor:
-        """A tracking failure: the anchor's height or tilt, or an end effector's height, is off."""
-        m, t = self.commands, self.task_cfg
-        anchor_pos, anchor_quat = self.body_pos_w[:, 0], self.body_quat_w[:, 0]
-        bad = mdp.anchor_height_deviates(m.ref_anchor_pos_w, anchor_pos, t.anchor_height_limit_m)
-        bad |= mdp.anchor_ori_deviates(m.ref_anchor_quat_w, anchor_quat, t.anchor_gravity_limit)
-        ee = self.end_effector_idx
-        if len(ee) > 0:
-            bad |= mdp.end_effector_height_deviates(
-                m.ref_body_pos_w[:, ee], self.body_pos_w[:, ee], t.end_effector_height_limit_m
-            )
-        return bad
-
-
-# ----- reward terms: one small function each -----
-def motion_anchor_pos(env: TrackingTask) -> torch.Tensor:
-    return mdp.anchor_pos_error_exp(
-        env.commands.ref_anchor_pos_w, env.body_pos_w[:, 0], env.task_cfg.anchor_pos_sigma_m
-    )
-
-
-def motion_anchor_ori(env: TrackingTask) -> torch.Tensor:
-    return mdp.anchor_ori_error_exp(
-        env.commands.ref_anchor_quat_w, env.body_quat_w[:, 0], env.task_cfg.anchor_ori_sigma_rad
-    )
-
-
-def motion_body_pos(env: TrackingTask) -> torch.Tensor:
-    target_pos, _ = env.body_targets()
-    return mdp.body_pos_error_exp(target_pos, env.body_pos_w, env.task_cfg.body_pos_sigma_m)
-
-
-def motion_body_ori(env: TrackingTask) -> torch.Tensor:
-    _, target_quat = env.body_targets()
-    return mdp.body_ori_error_exp(target_quat, env.body_quat_w, env.task_cfg.body_ori_sigma_rad)
-
-
-def motion_body_lin_vel(env: TrackingTask) -> torch.Tensor:
-    ref = env.commands.body_lin_vel[env.commands.frame]
-    return mdp.body_lin_vel_error_exp(ref, env.body_lin_vel_w, env.task_cfg.body_lin_vel_sigma)
-
-
-def motion_body_ang_vel(env: TrackingTask) -> torch.Tensor:
-    ref = env.commands.body_ang_vel[env.commands.frame]
-    return mdp.body_ang_vel_error_exp(ref, env.body_ang_vel_w, env.task_cfg.body_ang_vel_sigma)
-
-
-def action_rate(env: TrackingTask) -> torch.Tensor:
-    return mdp.action_rate_l2(env.action, env.last_action)
-
-
-def joint_limits(env: TrackingTask) -> torch.Tensor:
-    return mdp.joint_limit_penalty(env.joint_pos, env.soft_lower, env.soft_upper)
-
-
-def termination(env: TrackingTask) -> torch.Tensor:
-    return env.fell.double()
-
 
 # ----- privileged observation terms (critic) -----
 def robot_body_pos_b(env: TrackingTask) -> torch.Tensor:
@@ -356,18 +298,4 @@ def robot_body_ori_b(env: TrackingTask) -> torch.Tensor:
     return mdp.body_ori_in_robot_anchor_frame(env.body_quat_w[:, 0], env.body_quat_w)
 
 
-TrackingTask.reward_functions = {
-    f.__name__: f
-    for f in (
-        motion_anchor_pos,
-        motion_anchor_ori,
-        motion_body_pos,
-        motion_body_ori,
-        motion_body_lin_vel,
-        motion_body_ang_vel,
-        action_rate,
-        joint_limits,
-        termination,
-    )
-}
 TrackingTask.observation_functions = {f.__name__: f for f in (robot_body_pos_b, robot_body_ori_b)}

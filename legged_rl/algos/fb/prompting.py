@@ -9,8 +9,9 @@
 
 Each is written to RUN/prompts/<name>.json, then scored in a fresh training env against random
 z's: a reward prompt by the prompt's mean per-step reward over full episodes (a fallen robot scores 0
-for the rest of its episode, as `Episode_Prompt/*` counts it), a goal prompt by the mean distance to
-the goal in B's normalised input space, a motion prompt by its joint-position RMSE to the clip."""
+for the rest of its episode, as `Episode_Prompt/*` counts it), a goal prompt by its distance to the
+goal in B's normalised input space (`goal_feature_rmse`), a motion prompt by its joint-position RMSE
+to the clip."""
 
 from __future__ import annotations
 
@@ -27,9 +28,9 @@ from legged_rl.algos.fb.replay import ReplayBuffer
 from legged_rl.algos.fb.runner import BUFFER_FILE, POLICY_GROUP, build_agent, true_next_states
 from legged_rl.atomic import atomic_write_text
 from legged_rl.checkpoint import load_checkpoint
-from legged_rl.compose import UserError, one_line
 from legged_rl.config import TrainConfig, without_clip_starts
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.errors import UserError, one_line
 from legged_rl.train import latest_checkpoint, load_run_config, make_env
 
 PROMPTS_DIR = "prompts"
@@ -186,11 +187,13 @@ def prompt_return(
     )
 
 
-def goal_distance(
+def goal_feature_rmse(
     run: FBRun, z: torch.Tensor, goal: torch.Tensor, episodes: int = 16, seed: int = 0
 ) -> float:
-    """Mean distance (RMS over features, in B's normalised input space) of the states reached under
-    z to `goal` (goal_dim,), over the steps of `episodes` full episodes."""
+    """How far the states reached under z are from `goal` (goal_dim,) in B's input: the RMS over
+    features of the difference of their normalised backward features (B's own input normalisation),
+    averaged over the steps of `episodes` full episodes. Not the evaluator's `goal_z_distance_*`,
+    which compares B's output with z (`eval/prompt.py`)."""
     norm = run.agent.goal_normalizer
     target = norm(goal)
 
@@ -337,10 +340,10 @@ def evaluate_prompt(run: FBRun, record: dict, goal: torch.Tensor | None, episode
         def score(zi):
             return prompt_return(run, zi, record["name"], episodes, seed)
     else:
-        metric = "goal_distance"
+        metric = "goal_feature_rmse"
 
         def score(zi):
-            return goal_distance(run, zi, goal, episodes, seed)
+            return goal_feature_rmse(run, zi, goal, episodes, seed)
 
     prompted, random_scores = score(z), [score(zi) for zi in randoms]
     random_mean = sum(random_scores) / len(random_scores)

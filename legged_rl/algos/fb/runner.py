@@ -24,13 +24,12 @@ from legged_rl import algorithms, distributed
 from legged_rl.algos.fb.agent import FBAgent, RolloutZ
 from legged_rl.algos.fb.config import FBAlgoConfig
 from legged_rl.algos.fb.replay import ReplayBuffer
-from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, remove_partial_writes
-from legged_rl.compose import UserError, one_line
+from legged_rl.checkpoint import atomic_torch_save, load_checkpoint, remove_partial_writes, saved_env_state
 from legged_rl.config import TrainConfig
 from legged_rl.envs.legged_env import LeggedEnv
+from legged_rl.errors import UserError, one_line
 from legged_rl.logging.progress import ProgressBar
 from legged_rl.logging.rsl_writer import McapLogWriter
-from legged_rl.train import saved_env_state
 
 POLICY_GROUP = "policy"
 """What the actor and F read."""
