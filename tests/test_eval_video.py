@@ -13,6 +13,7 @@ import pytest
 from legged_rl.eval import hud, video
 from legged_rl.eval.sim2sim import EvalSettings, Sim2Sim, evaluate
 from legged_rl.sim.model import REPO_ROOT
+from legged_rl.terms.quat import yaw_angle
 
 SHIPPED = REPO_ROOT / "assets/policies/velocity_flat_quadruped/policy.onnx"
 
@@ -81,7 +82,8 @@ def test_follow_camera_trails_the_target_and_turns_the_short_way() -> None:
     cam = camera.follow(np.array([1.0, 0.0, 0.0]), 0.5, heading=-np.pi + 0.1)
     assert 0.0 < cam.lookat[0] < 0.5  # moved toward the target, smoothly
     assert camera.heading > np.pi - 0.1  # crossed ±pi forward instead of swinging back round
-    assert video.yaw_of(np.array([np.cos(0.3), 0.0, 0.0, np.sin(0.3)])) == pytest.approx(0.6)
+    # The heading it follows is the base's yaw (a w x y z quaternion about z by 0.6 rad).
+    assert float(yaw_angle(np.array([np.cos(0.3), 0.0, 0.0, np.sin(0.3)]))) == pytest.approx(0.6)
 
 
 def _report_without_video_fields(out: Path) -> dict:

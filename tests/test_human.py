@@ -236,7 +236,7 @@ def test_cmu_bvh_131_01():
     assert m.positions[0, head, 2] > m.positions[0, toes, 2].max() + 1.0
     hips = m.positions[:, m.index("LeftHip")] - m.positions[:, m.index("RightHip")]
     # left hip on the left of the pelvis frame: its local +y
-    from legged_rl.motion.human import _rotate
+    from legged_rl.terms.quat import rotate
 
     root = m.rotations[:, 0] * np.array([1.0, -1, -1, -1])
-    assert np.all(_rotate(root, hips)[:, 1] > 0.1)
+    assert np.all(rotate(root, hips)[:, 1] > 0.1)

@@ -319,9 +319,9 @@ def test_every_shared_privileged_term_gives_torch_and_numpy_the_same_numbers(ste
     np.testing.assert_allclose(numpy_value, torch_value, rtol=0, atol=1e-12)
 
 
-def test_the_shared_privileged_terms_equal_the_evaluators_numpy_twins(stepped_env) -> None:
-    """The evaluator's own numpy versions (legged_rl/eval/observations.py) give the same numbers on
-    one robot, so it can take the shared ones."""
+def test_the_evaluator_runs_the_shared_privileged_terms_on_its_robot_state(stepped_env) -> None:
+    """The evaluator's privileged terms are the shared ones, and its `RobotState` (one robot, numpy)
+    gives them what the env gives them: the same numbers."""
     from legged_rl.eval import observations as eval_obs
 
     env, n = stepped_env, 1
@@ -343,11 +343,9 @@ def test_the_shared_privileged_terms_equal_the_evaluators_numpy_twins(stepped_en
         ground_height=ground,
     )
     for name in ("base_lin_vel", "base_height", "foot_contact", "height_scan"):
-        theirs = getattr(eval_obs, name, None)
-        if theirs is None:
-            continue
+        assert eval_obs.ALL_TERMS[name] is getattr(privileged, name)
         np.testing.assert_allclose(
-            theirs(state), obs_terms.ALL_TERMS[name](env)[n].numpy(), rtol=0, atol=1e-12
+            eval_obs.ALL_TERMS[name](state), obs_terms.ALL_TERMS[name](env)[n].numpy(), rtol=0, atol=1e-12
         )
 
 

@@ -1,19 +1,20 @@
 """Observation terms for one MuJoCo MjData (no torch).
 
 The deployable terms are the training env's own (`legged_rl.terms.observations`, run here on
-numpy); the privileged ones a teacher reads (so a teacher can be scored in sim2sim too) are numpy
-twins of the env's; tests hold them all equal.
+numpy), and so are the privileged ones a teacher or an FB backward map reads
+(`legged_rl.terms.privileged`, so a teacher can be scored in sim2sim too): `RobotState` gives them
+the state attributes they read.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from legged_rl.terms import observations as shared
-from legged_rl.terms.observations import rotate_inverse
+from legged_rl.terms import privileged
 
 
 @dataclass
@@ -65,8 +66,9 @@ class RobotState:
     scan_points: np.ndarray | None = None
     """(P, 2) height-scan points in the base's yaw frame."""
     scan_offset_m: float = 0.0
-    ground_height: Callable[[np.ndarray], np.ndarray] | None = None
-    """Terrain height at (..., 2) world points (the evaluator's robot always gives it; None: flat at 0)."""
+    ground_height: Callable[[np.ndarray], np.ndarray] = field(default=lambda xy: np.zeros(xy.shape[:-1]))
+    """Terrain height at (..., 2) world points (the evaluator's robot gives its terrain's; default:
+    flat at 0)."""
     hand_pos: np.ndarray | None = None
     """(H, 3) world positions of the contract's `backward.hand_sites`, m (None where it has none)."""
 
@@ -77,6 +79,15 @@ class RobotState:
     @property
     def base_ang_vel(self) -> np.ndarray:
         return self.qvel[self.root_dof + 3 : self.root_dof + 6]
+
+    @property
+    def base_pos(self) -> np.ndarray:
+        return self.qpos[self.root_qpos : self.root_qpos + 3]
+
+    @property
+    def base_lin_vel_w(self) -> np.ndarray:
+        """(3,) the base's linear velocity in the world frame (a free joint's linear qvel is)."""
+        return self.qvel[self.root_dof : self.root_dof + 3]
 
     @property
     def joint_pos(self) -> np.ndarray:
@@ -100,37 +111,12 @@ TERMS: dict[str, Callable[[RobotState], np.ndarray]] = dict(shared.TERMS)
 projected_gravity = shared.projected_gravity
 
 
-def base_lin_vel(s: RobotState) -> np.ndarray:
-    """Not deployable: the simulator's truth a policy's velocity estimate is scored against."""
-    return rotate_inverse(s.base_quat, s.qvel[s.root_dof : s.root_dof + 3])
-
-
-def base_height(s: RobotState) -> np.ndarray:
-    """(1,) base frame origin's height above the terrain under it, m (the env's `base_height`)."""
-    base = s.qpos[s.root_qpos : s.root_qpos + 3]
-    ground = 0.0 if s.ground_height is None else float(s.ground_height(base[:2]))
-    return np.array([base[2] - ground])
-
-
-def hand_height(s: RobotState) -> np.ndarray:
-    """(H,) height of each hand site above the terrain under it, m (the FB task's `hand_height`)."""
-    ground = 0.0 if s.ground_height is None else s.ground_height(s.hand_pos[:, :2])
-    return s.hand_pos[:, 2] - ground
-
-
-def foot_contact(s: RobotState) -> np.ndarray:
-    return (s.foot_forces > s.contact_threshold_n).astype(np.float64)
-
-
-def height_scan(s: RobotState) -> np.ndarray:
-    """Base height above the terrain at yaw-aligned points around the base, minus the offset."""
-    w, x, y, z = s.base_quat
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    cos, sin = np.cos(yaw), np.sin(yaw)
-    base = s.qpos[s.root_qpos : s.root_qpos + 3]
-    px, py = s.scan_points[:, 0], s.scan_points[:, 1]
-    world = np.stack([base[0] + cos * px - sin * py, base[1] + sin * px + cos * py], axis=-1)
-    return base[2] - s.ground_height(world) - s.scan_offset_m
+# The privileged truths, shared with the training env (`legged_rl.terms.privileged`).
+base_lin_vel = privileged.base_lin_vel
+base_height = privileged.base_height
+hand_height = privileged.hand_height
+foot_contact = privileged.foot_contact
+height_scan = privileged.height_scan
 
 
 TRUTH_TERMS: dict[str, Callable[[RobotState], np.ndarray]] = {"base_lin_vel": base_lin_vel}

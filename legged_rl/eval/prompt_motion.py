@@ -24,15 +24,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from legged_rl.terms.quat import yaw_angle
+
 if TYPE_CHECKING:
     from legged_rl.eval.episode import Episode
     from legged_rl.eval.robot import Robot
-
-
-def yaw(quat: np.ndarray) -> float:
-    """Heading of a w x y z quaternion's forward axis, rad."""
-    w, x, y, z = quat
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
 
 class MotionPromptErrors:
@@ -46,7 +42,7 @@ class MotionPromptErrors:
 
     def reset(self, robot: Robot) -> None:
         self.start_xy = robot.base_position()[:2]
-        turn = robot.heading() - yaw(self.root_quat[0])
+        turn = robot.heading() - float(yaw_angle(self.root_quat[0]))
         c, s = np.cos(turn), np.sin(turn)
         self.turn = np.array([[c, -s], [s, c]])
         """Rotates the reference's world frame onto the robot's start heading."""

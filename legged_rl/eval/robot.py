@@ -27,6 +27,7 @@ from legged_rl.sim.model import (
     resolve_asset,
     root_joint_adr,
 )
+from legged_rl.terms.quat import rotate_inverse
 from legged_rl.terrain import TerrainGrid
 
 
@@ -250,7 +251,7 @@ class Robot:
         """Base-frame planar linear velocity (m/s) and yaw rate (rad/s): what velocity commands are
         tracked against."""
         quat = self.data.qpos[self.root_qpos + 3 : self.root_qpos + 7]
-        lin = eval_obs.rotate_inverse(quat, self.data.qvel[self.root_dof : self.root_dof + 3])
+        lin = rotate_inverse(quat, self.data.qvel[self.root_dof : self.root_dof + 3])
         return lin[:2], float(self.data.qvel[self.root_dof + 5])
 
     def joint_torque(self) -> np.ndarray:

@@ -23,6 +23,7 @@ import numpy as np
 from legged_rl.eval import hud
 from legged_rl.eval.robot import Robot
 from legged_rl.sim.model import ModelError, build_model
+from legged_rl.terms.quat import yaw_angle
 
 FLOOR_NAME = "legged_rl_video_floor"
 VELOCITY_RANGE_KEYS = ("lin_vel_x", "lin_vel_y", "ang_vel_yaw")
@@ -143,11 +144,6 @@ class FollowCamera:
         return self.camera
 
 
-def yaw_of(quat_wxyz: np.ndarray) -> float:
-    w, x, y, z = quat_wxyz
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-
-
 def filmed_radius(model: mujoco.MjModel, data: mujoco.MjData, centre: np.ndarray) -> float:
     """Radius about `centre` of a sphere around every geom not fixed to the world."""
     moving = model.geom_bodyid != 0
@@ -248,7 +244,9 @@ class VideoRecorder:
         if self._ghost_data is not None:
             radius = max(radius, filmed_radius(m, self._ghost_data, centre))
         # A tracker's reference stands a metre to the robot's left in the world: keep the world view.
-        heading = yaw_of(d.xquat[self.robot.model.jnt_bodyid[0]]) if self._ghost_data is None else None
+        heading = (
+            float(yaw_angle(d.xquat[self.robot.model.jnt_bodyid[0]])) if self._ghost_data is None else None
+        )
         self.renderer.update_scene(d, camera=self.camera.follow(centre, radius, heading))
         if self._ghost_data is not None:
             self._add_ghost()

@@ -27,6 +27,7 @@ import numpy as np
 
 from legged_rl.motion.clip import MotionError
 from legged_rl.motion.fk import quat_conj, quat_mul, quat_normalize, quat_to_mat
+from legged_rl.terms.quat import rotate
 
 CMU_METRES_PER_UNIT = 0.0254 / 0.45
 """CMU's ASF/BVH length unit: 1/0.45 inch (so a thigh of ~7.3 units is ~0.41 m)."""
@@ -104,13 +105,6 @@ class HumanMotion:
 # --- small rotation helpers (w x y z) --------------------------------------------------------------
 
 
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors `v (..., 3)` by unit quaternions `q (..., 4)`."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions `(..., 4)` of rotations by `angle (...)` rad about the unit `axis (3,)`."""
     half = 0.5 * np.asarray(angle, dtype=float)[..., None]
@@ -162,7 +156,7 @@ def _fk(
             pos[:, i] = root_pos + offsets[i]
             rot[:, i] = local_rot[:, i]
         else:
-            pos[:, i] = pos[:, p] + _rotate(rot[:, p], np.broadcast_to(offsets[i], (t, 3)))
+            pos[:, i] = pos[:, p] + rotate(rot[:, p], np.broadcast_to(offsets[i], (t, 3)))
             rot[:, i] = quat_mul(rot[:, p], local_rot[:, i])
     return pos, quat_normalize(rot)
 
@@ -480,11 +474,11 @@ def loop_motion(motion: HumanMotion, cycles: int) -> HumanMotion:
         q = motion.rotations if last else body_q
         # the k-th copy: rotate about the first root's vertical axis, then translate
         rel = p - np.array([root0[0], root0[1], 0.0])
-        pos_chunks.append(_rotate(shift_q, rel) + np.array([root0[0], root0[1], 0.0]) + shift_p)
+        pos_chunks.append(rotate(shift_q, rel) + np.array([root0[0], root0[1], 0.0]) + shift_p)
         rot_chunks.append(quat_mul(np.broadcast_to(shift_q, q.shape), q))
         # compose one more cycle's displacement: x -> qd (x - r0) + r1 (horizontal)
         step = np.array([root1[0] - root0[0], root1[1] - root0[1], 0.0])
-        shift_p = shift_p + _rotate(shift_q, step)
+        shift_p = shift_p + rotate(shift_q, step)
         shift_q = quat_mul(qd, shift_q)
     return replace(
         motion,
