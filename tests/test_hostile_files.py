@@ -233,8 +233,13 @@ def test_second_training_into_a_running_folder_is_refused(tmp_path: Path) -> Non
         resumed = run_cli("train", f"run_dir={run}", "resume=true", "max_iterations=200000", cwd=tmp_path)
         assert_one_line_error(resumed, "train", "in use by another training")
     finally:
+        # It exits within ~2 s of SIGINT on a quiet machine; once, under a load of about 5, it had not
+        # after 60 s (not reproduced since): a generous limit, still failing a training that hangs.
         first.send_signal(signal.SIGINT)
-        first.wait(timeout=60)
+        try:
+            first.wait(timeout=180)
+        finally:
+            first.kill()
 
 
 def test_the_lock_is_held_for_the_block_and_released_after(tmp_path: Path) -> None:
