@@ -400,6 +400,12 @@ def _train(cfg: TrainConfig, info: DistInfo) -> Path:
         return _train_in(run_dir, cfg, info)
 
 
+def save_run_config(run_dir: Path, cfg: TrainConfig) -> None:
+    """Write `cfg` as the run's config.yaml, atomically (what `load_run_config` reads back)."""
+    config_text = yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg)))
+    atomic_write_text(run_dir / CONFIG_FILE, config_text)
+
+
 def _train_in(run_dir: Path, cfg: TrainConfig, info: DistInfo) -> Path:
     if cfg.resume:
         checkpoint = latest_checkpoint(run_dir)
@@ -432,8 +438,7 @@ def _train_in(run_dir: Path, cfg: TrainConfig, info: DistInfo) -> Path:
         )
     # Written only once the run is sure to go ahead: a failed resume leaves the run as it was.
     if info.is_main:
-        config_text = yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg)))
-        atomic_write_text(run_dir / CONFIG_FILE, config_text)
+        save_run_config(run_dir, cfg)
         envs = f"{info.world_size} x {env.num_envs}" if info.enabled else f"{env.num_envs}"
         print(f"training {cfg.task.name}: {envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
     runner.learn(num_learning_iterations=remaining)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import functools
 import multiprocessing.process
 import os
@@ -44,12 +45,9 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A run folder of the default task as `train` starts it, no iteration run: its config and the
     freshly built runner's checkpoint (untrained policy), exported to ONNX. It has no training log:
     a test reading one takes `trained_tiny_run`."""
-    import yaml
-    from omegaconf import OmegaConf
-
     from legged_rl import algorithms
     from legged_rl.export.onnx_export import export_run
-    from legged_rl.train import CONFIG_FILE, make_env, seed_everything
+    from legged_rl.train import make_env, save_run_config, seed_everything
 
     cfg = small_config("algo.num_steps_per_env=8")
     run_dir = tmp_path_factory.mktemp("runs") / "tiny"
@@ -57,7 +55,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     seed_everything(cfg.seed)
     runner = algorithms.get_algorithm(cfg.algo.name).make_runner(cfg, make_env(cfg), run_dir, progress=False)
     runner.save(str(run_dir / "model_0.pt"))
-    (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(OmegaConf.to_container(OmegaConf.structured(cfg))))
+    save_run_config(run_dir, dataclasses.replace(cfg, run_dir=""))  # as `train` saves it
     export_run(run_dir)
     return run_dir
 
