@@ -224,17 +224,25 @@ def test_fall_is_a_low_or_tilted_base() -> None:
 # ----- the registry: config lines, their checks, the modules that register -----
 def test_a_reward_line_is_a_weight_or_a_weight_with_params() -> None:
     choices = reward_choices(
-        {"a": 1.5, "b": {"weight": -2, "params": {"sigma": 0.1}}, "c": 0.0, "d": {"weight": 0.0}}
+        {
+            "a": 1.5,
+            "b": {"weight": -2, "params": {"sigma": 0.1}},
+            "c": 0.0,
+            "d": {"weight": 0.0},
+            "e": {"term": "a", "weight": 0.5},
+        }
     )
-    assert {k: (v.weight, v.params) for k, v in choices.items()} == {
-        "a": (1.5, {}),
-        "b": (-2.0, {"sigma": 0.1}),
+    assert {k: (v.weight, v.params, v.term) for k, v in choices.items()} == {
+        "a": (1.5, {}, "a"),
+        "b": (-2.0, {"sigma": 0.1}, "b"),
+        "e": (0.5, {}, "a"),
     }
     bad = {
         "needs a weight": {"x": {"params": {}}},
         r"unknown keys \['sigma'\]": {"x": {"weight": 1.0, "sigma": 0.1}},
         "must be a weight": {"x": "abc"},
         "params must be a mapping": {"x": {"weight": 1.0, "params": [0.1]}},
+        "term must be the name of a reward term": {"x": {"weight": 1.0, "term": 3}},
     }
     for message, rewards in bad.items():
         with pytest.raises(UserError, match=message):
@@ -262,6 +270,15 @@ def test_unknown_terms_params_and_types_and_other_commands_are_one_line_errors()
     assert REWARDS.bind(env, {"base_height": {"target_m": 1}})["base_height"](env).item() == pytest.approx(
         0.49
     )
+    # A line may use a term under another name, twice over with other parameters.
+    twice = REWARDS.bind(
+        env,
+        {"base_height": {"target_m": 0.0}, "height_to_1m": {"target_m": 1.0}},
+        {"height_to_1m": "base_height"},
+    )
+    assert [t(env).item() for t in twice.values()] == pytest.approx([0.09, 0.49])
+    with pytest.raises(UserError, match=r"unknown reward terms \['hop'\]"):
+        REWARDS.bind(env, {"x": {}}, {"x": "hop"})
 
 
 def test_a_required_parameter_and_a_duplicate_name_are_refused() -> None:
@@ -311,5 +328,5 @@ def test_shipped_configs_name_only_registered_terms() -> None:
     for path in sorted((REPO_ROOT / "configs" / "task").glob("*.yaml")):
         data = yaml.safe_load(path.read_text())
         rewards, terminations = data.get("rewards") or {}, data.get("terminations") or {}
-        assert set(reward_choices(rewards)) <= set(REWARDS.terms), path.name
+        assert {c.term for c in reward_choices(rewards).values()} <= set(REWARDS.terms), path.name
         assert set(termination_choices(terminations)) <= set(TERMINATIONS.terms), path.name

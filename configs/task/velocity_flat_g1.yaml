@@ -1,6 +1,7 @@
 defaults:
   - velocity_schema
   - override /robot@_global_.robot: g1_feet
+  - override /algo@_global_.algo: ppo_flat
 
 # Joystick velocity tracking on flat ground for the 29-joint G1 (feet-only collision model).
 # A starting point and the benchmark task: the reward set is the quadruped one; the humanoid

@@ -1,6 +1,7 @@
 defaults:
   - velocity_schema
   - override /robot@_global_.robot: g1_legs
+  - override /algo@_global_.algo: ppo_flat
 
 # Joystick walking for the G1 with the policy on the 12 leg joints (waist and arms held). A humanoid
 # recipe after unitree_rl_gym's public G1 config: a 0.8 s stride clock in the observation, a
@@ -48,9 +49,13 @@ observations:
 terminations:
   fall: {}  # base below robot.min_base_height_m or tilted past robot.max_tilt_rad
 rewards:
-  # mjlab's G1 weight; 1.0 left a policy that walked too slowly for fast commands (docs/benchmarks.md).
-  track_lin_vel_xy: 2.0
-  track_ang_vel_z: 1.0
+  # Tracking by two kernels each: the wide one (tracking_sigma, 0.25 (m/s)^2) pays from the start,
+  # the narrow one (0.1) still has a gradient at a 0.1 m/s error, where the wide one pays 0.96.
+  # One stage instead of the old second stage that narrowed the kernel by hand (docs/benchmarks.md).
+  track_lin_vel_xy: 1.0
+  track_lin_vel_xy_fine: {term: track_lin_vel_xy, weight: 1.0, params: {sigma: 0.1}}
+  track_ang_vel_z: 0.5
+  track_ang_vel_z_fine: {term: track_ang_vel_z, weight: 0.5, params: {sigma: 0.1}}
   lin_vel_z: -2.0
   ang_vel_xy: -0.05
   flat_orientation: -1.0

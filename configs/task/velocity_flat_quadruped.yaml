@@ -1,6 +1,7 @@
 defaults:
   - velocity_schema
   - override /robot@_global_.robot: quadruped
+  - override /algo@_global_.algo: ppo_flat
 
 # Joystick velocity tracking on flat ground for the Go1-class quadruped, with randomised friction,
 # payload, motor strength, joint damping/armature, action latency and pushes, so the policy walks

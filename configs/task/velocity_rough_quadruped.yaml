@@ -2,6 +2,8 @@ defaults:
   - velocity_schema
   - velocity_flat_quadruped
   - override /terrain@_global_.terrain: rough
+  # The rough recipe keeps PPO's [128, 128, 128] networks (the height scan widens the critic's input).
+  - override /algo@_global_.algo: ppo
   - _self_
 
 # The flat quadruped task on the rough tile grid (rough ground, slopes, stairs, blocks) with the

@@ -100,9 +100,13 @@ class BraxVelocityEnv(Env):
         unknown = sorted(set(task.rewards) - set(_REWARDS))
         if unknown:
             raise ValueError(f"reward terms {unknown} have no JAX twin yet (known: {sorted(_REWARDS)})")
-        with_params = sorted(name for name, choice in reward_choices(task.rewards).items() if choice.params)
+        with_params = sorted(
+            name
+            for name, choice in reward_choices(task.rewards).items()
+            if choice.params or choice.term != name
+        )
         if with_params:  # the JAX twins read the task's knobs (tracking_sigma, ...) only
-            raise ValueError(f"reward terms {with_params}: the JAX twins take no params yet")
+            raise ValueError(f"reward terms {with_params}: the JAX twins take no params or other terms yet")
         for term in task.group_terms("policy"):
             if term.name not in JAX_TERMS:
                 raise ValueError(f"observation term '{term.name}' is not run on JAX (known: {JAX_TERMS})")

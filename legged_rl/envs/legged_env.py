@@ -126,7 +126,9 @@ class LeggedEnv(VecEnv):
         choices = reward_choices(self.task_cfg.rewards)
         self.reward_weights = {name: choice.weight for name, choice in choices.items()}
         self.reward_terms: dict[str, BoundTerm] = REWARDS.bind(
-            self, {name: choice.params for name, choice in choices.items()}
+            self,
+            {name: choice.params for name, choice in choices.items()},
+            {name: choice.term for name, choice in choices.items()},
         )
         """The weighted reward terms by name, parameters bound: term(env) -> (num_envs,) float64."""
         terminations = self.task_cfg.terminations

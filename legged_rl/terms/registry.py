@@ -9,6 +9,7 @@ and a task's config picks it with its weight and, where it wants other values, i
 
     rewards: {track_lin_vel_xy: 1.5}                                       # name: weight
     rewards: {track_lin_vel_xy: {weight: 1.5, params: {sigma: 0.1}}}       # with parameters
+    rewards: {track_fine: {term: track_lin_vel_xy, weight: 1.0, params: {sigma: 0.05}}}  # a second use
     terminations: {fall: {}, anchor_height_error: {params: {}}}
 
 A parameter's value comes from the config's `params`, else from the task config field its term
@@ -138,17 +139,21 @@ class TermRegistry:
     def __contains__(self, name: str) -> bool:
         return name in self.terms
 
-    def bind(self, env: Env, chosen: Mapping[str, Mapping[str, Any]]) -> dict[str, BoundTerm]:
+    def bind(
+        self, env: Env, chosen: Mapping[str, Mapping[str, Any]], terms: Mapping[str, str] | None = None
+    ) -> dict[str, BoundTerm]:
         """The chosen terms ({name: params}) for `env`, in config order, with their parameters
-        bound; an unknown name or parameter, a missing one, or a term that reads another command
+        bound; `terms` maps a config line's name to the registered term it uses where the two
+        differ. An unknown term or parameter, a missing one, or a term that reads another command
         kind than `env`'s is a one-line UserError."""
-        unknown = sorted(set(chosen) - set(self.terms))
+        used = {name: (terms or {}).get(name, name) for name in chosen}
+        unknown = sorted(set(used.values()) - set(self.terms))
         if unknown:
             raise UserError(f"unknown {self.kind} terms {unknown} (known: {sorted(self.terms)})")
         kind = getattr(getattr(env, "commands", None), "kind", None)
         bound = {}
         for name, params in chosen.items():
-            term, where = self.terms[name], f"{self.config_key}.{name}"
+            term, where = self.terms[used[name]], f"{self.config_key}.{name}"
             if term.command is not None and term.command != kind:
                 raise UserError(
                     f"{where}: {self.kind} term '{name}' reads a {term.command} command;"
@@ -186,21 +191,28 @@ class RewardChoice:
 
     weight: float
     params: dict[str, Any]
+    term: str
+    """The registered term the line uses: its own name, unless it names another (`term:`), so
+    one term can be weighted twice with other parameters (a wide and a narrow tracking kernel)."""
 
 
 def reward_choices(rewards: Mapping[str, Any]) -> dict[str, RewardChoice]:
-    """`task.rewards` read: each entry is a weight, or {weight, params}; weight-0 terms are left
-    out (not computed at all). A malformed entry is a one-line UserError."""
+    """`task.rewards` read: each entry is a weight, or {weight, params, term}; weight-0 terms are
+    left out (not computed at all). A malformed entry is a one-line UserError."""
     choices = {}
     for name, entry in rewards.items():
         where = f"task.rewards.{name}"
+        term = name
         if isinstance(entry, Mapping):
-            extra = sorted(set(entry) - {"weight", "params"})
+            extra = sorted(set(entry) - {"weight", "params", "term"})
             if extra:
-                raise UserError(f"{where} has unknown keys {extra} (known: ['params', 'weight'])")
+                raise UserError(f"{where} has unknown keys {extra} (known: ['params', 'term', 'weight'])")
             if "weight" not in entry:
                 raise UserError(f"{where} needs a weight ({{weight: W, params: {{...}}}})")
             weight, params = entry["weight"], entry.get("params") or {}
+            term = entry.get("term") or name
+            if not isinstance(term, str):
+                raise UserError(f"{where}.term must be the name of a reward term, not {term!r}")
         else:
             weight, params = entry, {}
         if isinstance(weight, bool) or not isinstance(weight, int | float):
@@ -208,7 +220,7 @@ def reward_choices(rewards: Mapping[str, Any]) -> dict[str, RewardChoice]:
         if not isinstance(params, Mapping):
             raise UserError(f"{where}.params must be a mapping of parameter: value, not {params!r}")
         if weight != 0.0:
-            choices[name] = RewardChoice(float(weight), dict(params))
+            choices[name] = RewardChoice(float(weight), dict(params), term)
     return choices
 
 
