@@ -48,7 +48,8 @@ def main() -> None:
     args = parser.parse_args()
 
     contract = load_policy(args.policy)[1]
-    target = resolve_asset(contract.target_model or contract.default_model)
+    target_name = contract.target_model or contract.default_model  # as the contract names it
+    target = resolve_asset(target_name)
     seeds = []
     for seed in args.seeds:
         report = sim2sim_success(args.policy, args.out / f"seed_{seed}", target, seed=seed)
@@ -69,7 +70,7 @@ def main() -> None:
     ok = all(r["within_margin"] for r in seeds) and all(r["success"] for r in settings)
     result = {
         "policy": str(args.policy),
-        "target": str(target),
+        "target": str(target_name),
         "margins": {"lin_vel_rmse_mps": args.lin_margin, "yaw_rate_rmse_radps": args.yaw_margin},
         "seeds": seeds,
         "robustness": settings,

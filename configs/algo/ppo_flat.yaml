@@ -1,6 +1,6 @@
 # PPO for flat-ground velocity tracking: legged_gym's flat-terrain networks ([128, 64, 32] actor
-# and critic, its ANYmal-C flat recipe) instead of [128, 128, 128]. On 2 cores the update is about
-# half of an iteration with the larger pair; this pair halves the update (docs/benchmarks.md, issue 22).
+# and critic, its ANYmal-C flat recipe) instead of [128, 128, 128]. On 2 cores the update was 40-50 %
+# of an iteration with the larger pair; this pair makes it 1.4-1.6x cheaper (docs/benchmarks.md, issue 22).
 defaults:
   - ppo
   - _self_
