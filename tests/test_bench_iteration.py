@@ -1,5 +1,5 @@
 """The iteration profile (`python -m legged_rl.bench.iteration`): every piece is timed inside the
-trainer's own loop, and the pieces add up to the iteration the trainer logs.
+trainer's own loop, none twice, and together they cover the iteration the trainer logs.
 
 No wall-clock comparisons between pieces: the machine is shared.
 """
@@ -21,7 +21,8 @@ def test_the_pieces_of_an_iteration_add_up_to_it() -> None:
     # Every piece the loop runs took time; `other` is the loop's remainder (logging), small but >= 0.
     for piece in PIECES:
         assert seconds[piece] > 0.0, piece
-    assert sum(seconds.values()) == pytest.approx(result["iteration_s"], rel=1e-9)
+    # `other` is the remainder of the logged iteration: negative if a piece were counted twice
+    # (e.g. physics inside env_other), large if a piece of the loop went untimed.
     assert 0.0 <= seconds["other"] < 0.5 * result["iteration_s"]
     assert result["env_steps_per_iteration"] == 16 * 8
     assert result["env_steps_per_s"] == pytest.approx(128 / result["iteration_s"])

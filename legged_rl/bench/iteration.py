@@ -31,8 +31,7 @@ class _Clock:
     """Seconds spent in wrapped calls, summed per piece."""
 
     def __init__(self) -> None:
-        self.seconds = dict.fromkeys(PIECES, 0.0)
-        self.env_step_s = 0.0
+        self.reset()
 
     def wrap(self, owner: Any, method: str, piece: str | None) -> None:
         inner = getattr(owner, method)
