@@ -186,6 +186,17 @@ register(
     )
 )
 
+# ----- AMP (legged_rl.algos.amp): PPO with a discriminator's style reward -----
+register(
+    Algorithm(
+        name="amp",
+        schema="legged_rl.algos.amp.config:AMPAlgoConfig",
+        build_runner="legged_rl.train:AMP_TRAINER",
+        checkpoint_keys=(*_ACTOR_CRITIC_CHECKPOINT, "discriminator_state_dict"),
+        export=PolicyExport(role="actor", model_config="legged_rl.train:mlp_actor_config"),
+    )
+)
+
 # ----- FB (legged_rl.algos.fb): reward-free, off-policy, prompted with a z -----
 register(
     Algorithm(

@@ -482,6 +482,20 @@ class FBTaskConfig(TaskConfig):
     initialisation) instead of the default pose; prompts are still scored from the default pose."""
 
 
+@dataclass
+class AMPTaskConfig(VelocityTaskConfig):
+    """Velocity locomotion in the style of motion clips (AMP): the `amp` observation group, with
+    history_length 2, is what the discriminator reads as (s, s'), computed by the same terms from
+    the env and from every clip (tasks/amp/expert.py)."""
+
+    family: str = "amp"
+    amp_clips: list[str] = field(default_factory=list)
+    """The expert motions: robot clips (paths or globs, relative to the repository or the motion data
+    folder) of this task's robot, in any format `legged-rl motion info` reads."""
+    key_bodies: list[str] = field(default_factory=list)
+    """Bodies whose base-frame positions the `key_body_pos_b` term gives (feet, hands), in order."""
+
+
 def without_clip_starts(cfg: TrainConfig) -> TrainConfig:
     """`cfg` with every episode of an FB task starting in the default pose (scratch envs, scoring)."""
     if getattr(cfg.task, "reset_from_clips", 0.0) == 0.0:
@@ -493,6 +507,7 @@ TASK_SCHEMAS: dict[str, type[TaskConfig]] = {
     "velocity": VelocityTaskConfig,
     "tracking": TrackingTaskConfig,
     "fb": FBTaskConfig,
+    "amp": AMPTaskConfig,
 }
 """Each task family's typed schema, by `TaskConfig.family`."""
 

@@ -130,6 +130,18 @@ def dreamwaq_config(cfg: TrainConfig) -> dict:
     return ppo_config(cfg, algorithm=estimator, actor=dreamwaq_actor_config(cfg))
 
 
+def amp_config(cfg: TrainConfig) -> dict:
+    """PPO with AMP's discriminator and style reward (legged_rl.algos.amp)."""
+    a = cfg.algo
+    amp = {
+        "class_name": "legged_rl.algos.amp.ppo:AMPPPO",
+        "task_weight": a.task_weight,
+        "style_weight": a.style_weight,
+        "discriminator": dataclasses.asdict(a.discriminator),
+    }
+    return ppo_config(cfg, algorithm=amp)
+
+
 def teacher_config(cfg: TrainConfig) -> TrainConfig:
     """A distillation run's teacher: the config of its `teacher_run`, a one-frame PPO run."""
     if not cfg.teacher_run:
@@ -179,10 +191,33 @@ def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
     return trainer.train_config(cfg) if teacher is None else trainer.train_config(cfg, teacher)
 
 
+def rsl_rl_runner(cfg: TrainConfig, env: LeggedEnv, log_dir: str, progress: bool = False) -> Runner:
+    """The runner of cfg's rsl-rl-lib algorithm (its own class: AMP's feeds the expert data), built
+    but not started: what benchmarks time."""
+    trainer = algorithms.resolve(algorithms.get_algorithm(cfg.algo.name).build_runner)
+    if not isinstance(trainer, RslRlTrainer):
+        raise UserError(f"algo={cfg.algo.name} is not an rsl-rl-lib algorithm")
+    return trainer.runner_class(env, trainer.train_config(cfg), log_dir=log_dir, progress=progress)
+
+
 class _RunLogger(Logger):
-    """rsl-rl's Logger storing the code state (the checkout's `git diff`) only when asked to."""
+    """rsl-rl's Logger storing the code state (the checkout's `git diff`) only when asked to, and
+    writing each iteration's scalars of its `scalar_sources` too (an algorithm's own diagnostics)."""
 
     git_diff = False
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.scalar_sources: list[Callable[[], dict[str, float]]] = []
+        """Each called after an iteration is logged: {tag: value} to write at that iteration."""
+
+    def log(self, it: int, start_it: int, total_it: int, **kwargs) -> None:  # type: ignore[override]
+        super().log(it=it, start_it=start_it, total_it=total_it, **kwargs)
+        if self.writer is None:
+            return
+        for source in self.scalar_sources:
+            for tag, value in source().items():
+                self.writer.add_scalar(tag, value, it)
 
     def _store_code_state(self) -> list[str]:
         if not self.git_diff:
@@ -315,6 +350,19 @@ class StudentRunner(Runner, DistillationRunner):
             raise UserError(f"teacher checkpoint {path} does not fit this student: {one_line(err)}") from err
 
 
+class AMPRunner(Runner):
+    """The PPO runner whose algorithm gets the task's expert transitions, and whose log gets the
+    discriminator's diagnostics every iteration (AMP/: expert and policy scores and accuracies, the
+    gradient penalty, the style and task reward per step)."""
+
+    def __init__(self, env: LeggedEnv, train_cfg: dict, log_dir: str, progress: bool = True) -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, progress=progress)
+        self.alg.attach(env.expert_transitions().rows, env.control_dt_s)
+        self.logger.scalar_sources.append(
+            lambda: {f"AMP/{key}": value for key, value in self.alg.statistics.items()}
+        )
+
+
 @dataclasses.dataclass(frozen=True)
 class RslRlTrainer:
     """An rsl-rl-lib algorithm's `build_runner`: its train_cfg and the runner class that runs it."""
@@ -334,6 +382,7 @@ class RslRlTrainer:
 PPO_TRAINER = RslRlTrainer(ppo_config)
 DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
+AMP_TRAINER = RslRlTrainer(amp_config, AMPRunner)
 
 
 def latest_checkpoint(run_dir: Path) -> Path:

@@ -14,10 +14,10 @@ from legged_rl.cli import main
 from legged_rl.compose import compose_config
 from legged_rl.errors import UserError
 from legged_rl.logging.mcap_log import read_scalars
-from legged_rl.motion.data import MOTION_DIR_ENV
+from legged_rl.motion.data import MOTION_DIR_ENV, expand_clips
 from legged_rl.terms.quat import rotate_inverse
 from legged_rl.train import make_env, train
-from tasks.fb.expert import ClipRows, ExpertMotions, expand_clips
+from tasks.fb.expert import ClipRows, ExpertMotions
 from tasks.tracking.tracking import RobotReference
 
 WALK = "assets/motions/g1/deepmimic_walk.npz"

@@ -311,7 +311,9 @@ def test_every_deployable_term_gives_torch_and_numpy_the_same_numbers(stepped_en
     np.testing.assert_allclose(numpy_value, torch_value, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", sorted(set(privileged.TERMS) - {"hand_height"}))
+# hand_height and key_body_pos_b read a task's own bodies (FB's hands, AMP's key bodies); the AMP
+# test compares key_body_pos_b between the env and a clip.
+@pytest.mark.parametrize("name", sorted(set(privileged.TERMS) - {"hand_height", "key_body_pos_b"}))
 def test_every_shared_privileged_term_gives_torch_and_numpy_the_same_numbers(stepped_env, name: str) -> None:
     torch_value = obs_terms.ALL_TERMS[name](stepped_env).numpy()
     numpy_value = privileged.TERMS[name](NumpyMirror(SimTruth(stepped_env)))

@@ -91,7 +91,8 @@ def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path) -> None:
     curves = read_run_scalars(run_segments(run))
     reward = curves["Train/mean_reward"]
     tracking = curves["Episode_Reward/track_lin_vel_xy"]
-    # Measured at this seed: mean episode reward -0.7 -> ~6, tracking term 0.02 -> ~0.5.
+    # Measured at this seed (ppo_small, 2026-12-21): mean episode reward -0.9 -> 7.3, tracking term
+    # 0.002 -> 0.68.
     assert _mean(reward[-5:]) > reward[0][1] + 3.0, reward
     assert _mean(tracking[-5:]) > 5.0 * tracking[0][1], tracking
 

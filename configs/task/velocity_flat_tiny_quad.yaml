@@ -1,6 +1,7 @@
 defaults:
   - velocity_schema
   - override /robot@_global_.robot: tiny_quad
+  - override /algo@_global_.algo: ppo_small
 
 # Joystick velocity tracking on flat ground for the TinyQuad; the CI and quickstart default.
 name: velocity_flat_tiny_quad

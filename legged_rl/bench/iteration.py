@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any
 
 from legged_rl.compose import compose_config
-from legged_rl.train import Runner, make_env, rsl_rl_config
+from legged_rl.train import make_env, rsl_rl_runner
 
 PIECES = ("physics", "env_other", "inference", "storage", "returns", "update")
 """The split, in order; `env_other` is env.step less its physics (observations, rewards, resets)."""
@@ -67,7 +67,7 @@ def profile(overrides: list[str], iterations: int) -> dict:
     clock = _Clock()
     iteration_s: list[float] = []
     with tempfile.TemporaryDirectory() as log_dir, contextlib.redirect_stdout(io.StringIO()):
-        runner = Runner(env, rsl_rl_config(cfg), log_dir=log_dir, progress=False)
+        runner = rsl_rl_runner(cfg, env, log_dir)
         clock.wrap(env.backend, "step", "physics")
         clock.wrap(env, "step", None)
         alg = runner.alg

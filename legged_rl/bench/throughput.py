@@ -42,7 +42,7 @@ from legged_rl.compose import compose_config
 from legged_rl.config import TrainConfig
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError, one_line
-from legged_rl.train import Runner, make_env, rsl_rl_config
+from legged_rl.train import make_env, rsl_rl_runner
 
 ROBOT_TASKS = {"tiny_quad": "velocity_flat_tiny_quad", "g1_feet": "velocity_flat_g1"}
 DEFAULT_NUM_ENVS = (256, 1024, 4096)
@@ -182,7 +182,7 @@ def ppo_sps(env: LeggedEnv, seconds: float, min_iterations: int = 1) -> tuple[fl
     iteration_s: list[float] = []
     # rsl-rl prints network summaries and a block per iteration; the table is what matters here.
     with tempfile.TemporaryDirectory() as log_dir, contextlib.redirect_stdout(io.StringIO()):
-        runner = Runner(env, rsl_rl_config(env.cfg), log_dir=log_dir, progress=False)
+        runner = rsl_rl_runner(env.cfg, env, log_dir)
         log = runner.logger.log
 
         def timed_log(**kwargs: Any) -> None:

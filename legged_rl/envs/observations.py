@@ -75,8 +75,11 @@ base_lin_vel = _on_truth(privileged.TERMS["base_lin_vel"])
 foot_contact = _on_truth(privileged.TERMS["foot_contact"])
 base_height = _on_truth(privileged.TERMS["base_height"])
 height_scan = _on_truth(privileged.TERMS["height_scan"])
+base_tangent_normal = _on_truth(privileged.TERMS["base_tangent_normal"])
 hand_height = _on_truth(privileged.TERMS["hand_height"])
 """For a task with hand sites (the FB task's `hand_pos`); not in `PRIVILEGED`: a task adds it."""
+key_body_pos_b = _on_truth(privileged.TERMS["key_body_pos_b"])
+"""For a task with key bodies (the AMP task's `key_body_pos_w`); not in `PRIVILEGED`: a task adds it."""
 
 
 # ----- what only the training env knows: its randomised physics -----
@@ -103,6 +106,7 @@ PRIVILEGED: dict[str, Callable[[Any], torch.Tensor]] = {
     "base_lin_vel": base_lin_vel,
     "foot_contact": foot_contact,
     "base_height": base_height,
+    "base_tangent_normal": base_tangent_normal,
     "height_scan": height_scan,
     "friction_scale": friction_scale,
     "added_mass": added_mass,

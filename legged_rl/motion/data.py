@@ -8,6 +8,7 @@ copied into the repository.
 from __future__ import annotations
 
 import functools
+import glob
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 import mujoco
 
 from legged_rl.config import REPO_ROOT
+from legged_rl.errors import UserError
 from legged_rl.motion.errors import MotionError
 
 MOTION_DIR_ENV = "LEGGED_RL_MOTION_DIR"
@@ -132,3 +134,50 @@ def resolve_motion_path(path: str | Path) -> Path:
         return root / p
     where = f" (nor under the motion data folder {root})" if root is not None and not p.is_absolute() else ""
     raise MotionError(f"{path}: no such file{where}")
+
+
+def expand_clips(patterns: list[str], exclude: list[str] = (), setting: str = "motion clips") -> list[Path]:
+    """The clip files of `patterns` (paths or globs, relative to the repository or the motion data
+    folder), sorted within each pattern, minus those named in `exclude`; patterns matching nothing
+    are one `UserError` naming them all, where it looked, and where the data comes from. `setting`
+    names the patterns in that message (`task.expert_clips`)."""
+    data = motion_data_dir()
+    roots = [REPO_ROOT, *([data] if data is not None else [])]
+
+    def matches(pattern: str) -> list[Path]:
+        if Path(pattern).is_absolute():
+            return sorted(Path(p) for p in glob.glob(pattern))
+        for root in roots:
+            found = sorted(Path(p) for p in glob.glob(str(root / pattern)))
+            if found:
+                return found
+        return []
+
+    found = {pattern: matches(pattern) for pattern in [*patterns, *exclude]}
+    missing = [pattern for pattern in patterns if not found[pattern]]
+    if missing:
+        raise UserError(f"{setting} {', '.join(missing)} match no file: {_looked_in(data)}")
+    # A held-out pattern that matches nothing (a typo) would silently train on the clip it meant.
+    unmatched = [pattern for pattern in exclude if not found[pattern]]
+    if unmatched:
+        raise UserError(f"held-out clips {', '.join(unmatched)} match no file: {_looked_in(data)}")
+    excluded = {p.resolve() for pattern in exclude for p in found[pattern]}
+    paths: list[Path] = []
+    for pattern in patterns:
+        paths += [p for p in found[pattern] if p.resolve() not in excluded and p not in paths]
+    return paths
+
+
+def _looked_in(data: Path | None) -> str:
+    """Where relative clip paths were looked for, and where the motion data comes from (one line)."""
+    if data is None:
+        where = f"looked in the repository {REPO_ROOT}; there is no motion data folder"
+    elif not data.is_dir():
+        where = f"looked in the repository {REPO_ROOT}; the motion data folder {data} does not exist"
+    else:
+        where = f"looked in the repository {REPO_ROOT} and the motion data folder {data}"
+    # A fresh clone has no data folder: say where clips such as G1 Moves come from.
+    return (
+        f"{where} (clips such as G1 Moves come from the motion data folder: put it at"
+        f" ../shared/data/motions beside the repository or set {MOTION_DIR_ENV} to it)"
+    )

@@ -7,7 +7,8 @@ here one that also knows the simulator's truth. State attributes a term may read
   ground_height: a function of world points (..., 2) -> terrain heights (...);
   foot_forces (..., F) normal force on each foot body, N;  contact_threshold_n (float);
   scan_points (P, 2) height-scan points in the base's yaw frame;  scan_offset_m (float);
-  hand_pos (..., H, 3) world positions of the hand sites (FB's `hand_height`).
+  hand_pos (..., H, 3) world positions of the hand sites (FB's `hand_height`);
+  key_body_pos_w (..., K, 3) world positions of an AMP task's key bodies (`key_body_pos_b`).
 
 A privileged term is added here with `@privileged_term`; the env finds it through `TERMS`.
 """
@@ -19,7 +20,7 @@ from collections.abc import Callable
 from array_api_compat import array_namespace
 
 from legged_rl.terms.observations import ObservationTerm
-from legged_rl.terms.quat import rotate_inverse, yaw_angle
+from legged_rl.terms.quat import quat_to_matrix, rotate_inverse, yaw_angle, yaw_only
 
 TERMS: dict[str, ObservationTerm] = {}
 """Every shared privileged term by name."""
@@ -72,3 +73,26 @@ def hand_height(s):
     """(..., H) height of each hand site above the terrain under it, m."""
     pos = s.hand_pos
     return pos[..., 2] - s.ground_height(pos[..., :2])
+
+
+@privileged_term
+def base_tangent_normal(s):
+    """(..., 6) the base's orientation with its heading removed: its x axis (tangent) and z axis
+    (normal) in the yaw-aligned frame, AMP's rotation code (Peng et al. 2021). Continuous, and blind
+    to which way the robot faces, so a walk looks the same in any direction."""
+    xp = array_namespace(s.base_quat)
+    heading = yaw_only(s.base_quat)
+    axes = quat_to_matrix(s.base_quat)  # columns: the base's x, y, z axes in the world
+    tangent = rotate_inverse(heading, axes[..., :, 0])
+    normal = rotate_inverse(heading, axes[..., :, 2])
+    return xp.concat([tangent, normal], axis=-1)
+
+
+@privileged_term
+def key_body_pos_b(s):
+    """(..., K * 3) the key bodies' positions (`key_body_pos_w` (..., K, 3), world) relative to the
+    base, in the base's frame: AMP's end-effector features (feet and hands)."""
+    xp = array_namespace(s.key_body_pos_w)
+    rel = s.key_body_pos_w - s.base_pos[..., None, :]
+    local = rotate_inverse(s.base_quat[..., None, :], rel)
+    return xp.reshape(local, (*local.shape[:-2], local.shape[-2] * 3))

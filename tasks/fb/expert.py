@@ -8,66 +8,15 @@ rows never cross from one clip into the next.
 
 from __future__ import annotations
 
-import glob
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 
-from legged_rl.config import REPO_ROOT
 from legged_rl.errors import UserError
-from legged_rl.motion.data import MOTION_DIR_ENV, motion_data_dir
 from tasks.tracking.tracking import RobotReference, reference_state
 
 ENCODE_ENVS = 512
 """Parallel envs of the scratch env that encodes clip frames."""
-
-
-def expand_clips(patterns: list[str], exclude: list[str] = (), setting: str = "motion clips") -> list[Path]:
-    """The clip files of `patterns` (paths or globs, relative to the repository or the motion data
-    folder), sorted within each pattern, minus those named in `exclude`; patterns matching nothing
-    are one `UserError` naming them all, where it looked, and where the data comes from. `setting`
-    names the patterns in that message (`task.expert_clips`)."""
-    data = motion_data_dir()
-    roots = [REPO_ROOT, *([data] if data is not None else [])]
-
-    def matches(pattern: str) -> list[Path]:
-        if Path(pattern).is_absolute():
-            return sorted(Path(p) for p in glob.glob(pattern))
-        for root in roots:
-            found = sorted(Path(p) for p in glob.glob(str(root / pattern)))
-            if found:
-                return found
-        return []
-
-    found = {pattern: matches(pattern) for pattern in [*patterns, *exclude]}
-    missing = [pattern for pattern in patterns if not found[pattern]]
-    if missing:
-        raise UserError(f"{setting} {', '.join(missing)} match no file: {_looked_in(data)}")
-    # A held-out pattern that matches nothing (a typo) would silently train on the clip it meant.
-    unmatched = [pattern for pattern in exclude if not found[pattern]]
-    if unmatched:
-        raise UserError(f"held-out clips {', '.join(unmatched)} match no file: {_looked_in(data)}")
-    excluded = {p.resolve() for pattern in exclude for p in found[pattern]}
-    paths: list[Path] = []
-    for pattern in patterns:
-        paths += [p for p in found[pattern] if p.resolve() not in excluded and p not in paths]
-    return paths
-
-
-def _looked_in(data: Path | None) -> str:
-    """Where relative clip paths were looked for, and where the motion data comes from (one line)."""
-    if data is None:
-        where = f"looked in the repository {REPO_ROOT}; there is no motion data folder"
-    elif not data.is_dir():
-        where = f"looked in the repository {REPO_ROOT}; the motion data folder {data} does not exist"
-    else:
-        where = f"looked in the repository {REPO_ROOT} and the motion data folder {data}"
-    # A fresh clone has no data folder: say where clips such as G1 Moves come from.
-    return (
-        f"{where} (clips such as G1 Moves come from the motion data folder: put it at"
-        f" ../shared/data/motions beside the repository or set {MOTION_DIR_ENV} to it)"
-    )
 
 
 @dataclass

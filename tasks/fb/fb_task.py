@@ -23,6 +23,7 @@ from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.envs.observations import hand_height
 from legged_rl.errors import UserError
+from legged_rl.motion.data import expand_clips
 from legged_rl.sim.model import SensorRequest
 from legged_rl.terms.prompts import resolve_prompt, split_features
 from legged_rl.terms.registry import reward_weights
@@ -32,7 +33,6 @@ from tasks.fb.expert import (
     StartFrames,
     encode_clips,
     encode_reference,
-    expand_clips,
 )
 from tasks.tracking.tracking import RobotReference, reference_state
 
