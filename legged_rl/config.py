@@ -494,6 +494,9 @@ class AMPTaskConfig(VelocityTaskConfig):
     folder) of this task's robot, in any format `legged-rl motion info` reads."""
     key_bodies: list[str] = field(default_factory=list)
     """Bodies whose base-frame positions the `key_body_pos_b` term gives (feet, hands), in order."""
+    reset_from_clips: float = 0.0
+    """Share of episodes that start at a random frame of the clips (reference-state initialisation,
+    as AMP does) instead of the default pose."""
 
 
 def without_clip_starts(cfg: TrainConfig) -> TrainConfig:

@@ -191,15 +191,32 @@ def _tiny_quad_amp(*overrides: str, clip: Path) -> list[str]:
         "robot=tiny_quad",
         f"task.amp_clips=[{clip}]",
         f"task.key_bodies=[{','.join(TINY_QUAD_FEET)}]",
+        "task.reset_from_clips=0.0",
         *overrides,
     ]
 
 
-def test_a_clip_of_another_robot_is_refused_in_one_line(tmp_path: Path):
-    env = make_env(small_config(*_tiny_quad_amp(clip=Path(WALK).resolve())))
-    with pytest.raises(UserError, match="is not of this robot: it lacks 8 of its 8 joints") as err:
+@pytest.mark.parametrize(
+    ("starts", "message"),
+    [
+        ("0.0", "is not of this robot: it lacks 8 of its 8 joints"),  # the expert rows
+        ("0.5", "lacks the policy joints"),  # the clip starts
+    ],
+)
+def test_a_clip_of_another_robot_is_refused_in_one_line(starts: str, message: str):
+    with pytest.raises(UserError, match=message) as err:
+        env = make_env(
+            small_config(*_tiny_quad_amp(f"task.reset_from_clips={starts}", clip=Path(WALK).resolve()))
+        )
         env.expert_transitions()
     assert "\n" not in str(err.value)
+
+
+def test_a_share_of_episodes_starts_on_the_clip():
+    env = make_env(small_config("task=amp_g1_walk", "num_envs=64", "task.reset_from_clips=0.5"))
+    env.reset_all()
+    on_clip = (env.joint_pos - env.default_joint_pos).abs().max(dim=1).values > 0.15  # reset noise is 0.1
+    assert 16 < int(on_clip.sum()) < 48, int(on_clip.sum())
 
 
 # ----- learning -----

@@ -2,8 +2,8 @@ defaults:
   - amp_g1_walk
   - _self_
 
-# AMP's style reward alone: no task reward and no command (every command is zero), from the default
-# pose. Does the G1 move like the walk clip without being told to? (docs/amp.md)
+# AMP's style reward alone: no task reward and no command (every command is zero), every episode
+# from the default pose. Does the G1 move like the walk clip without being told to? (docs/amp.md)
 name: amp_g1_style
 entry_point: tasks.amp.amp_task:AMPTask
 description: Unitree G1 (29 joints) paid only for looking like a walk clip (AMP style reward, no task)
@@ -13,3 +13,4 @@ commands:
   ang_vel_yaw: [0.0, 0.0]
   standing_fraction: 0.0
 rewards: {}
+reset_from_clips: 0.0

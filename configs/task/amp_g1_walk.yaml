@@ -20,6 +20,9 @@ commands:
 amp_clips:
   - assets/motions/g1/deepmimic_walk.npz
 key_bodies: [left_ankle_roll_link, right_ankle_roll_link, left_wrist_yaw_link, right_wrist_yaw_link]
+# Half the episodes start at a random frame of the clip (reference-state initialisation, AMP's own
+# choice): from the default pose alone, 140 iterations had episodes of ~1.2 s (session 13).
+reset_from_clips: 0.5
 observations:
   policy:
     noise: true

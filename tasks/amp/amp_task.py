@@ -11,14 +11,29 @@ import torch
 
 from legged_rl.config import TrainConfig
 from legged_rl.envs import observations as obs
+from legged_rl.envs.commands import VelocityCommand
 from legged_rl.errors import UserError
 from legged_rl.motion.data import expand_clips
 from legged_rl.sim.model import SensorRequest
 from tasks.amp.expert import ExpertTransitions, check_motion_terms, load_expert
+from tasks.clip_starts import StartFrames, clip_start_state
 from tasks.locomotion.velocity import VelocityTask
+from tasks.tracking.tracking import RobotReference
 
 AMP_GROUP = "amp"
 """The observation group of one AMP state; its history (length 2) is what the discriminator reads."""
+
+
+class ClipStartVelocityCommand(VelocityCommand):
+    """Velocity commands, with a share of episodes starting at a random frame of the clips
+    (reference-state initialisation: the policy sees the states it is to imitate from the start)."""
+
+    def __init__(self, env: AMPTask, starts: StartFrames, share: float) -> None:
+        super().__init__(env.task_cfg.commands, env.num_envs, env.control_dt_s, env.generator)
+        self.env, self.starts, self.share = env, starts, share
+
+    def reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return clip_start_state(self.env, ids, self.starts, self.share)
 
 
 class AMPTask(VelocityTask):
@@ -36,6 +51,16 @@ class AMPTask(VelocityTask):
         if not cfg.task.amp_clips:
             raise UserError("an AMP task needs task.amp_clips (the motion clips whose style it learns)")
         super().__init__(cfg, num_envs)
+
+    def make_command(self) -> VelocityCommand:
+        share = self.task_cfg.reset_from_clips
+        if not 0.0 <= share <= 1.0:
+            raise UserError(f"task.reset_from_clips must lie in [0, 1], not {share}")
+        if share == 0.0:
+            return super().make_command()
+        paths = expand_clips(self.task_cfg.amp_clips, setting="task.amp_clips")
+        starts = StartFrames([RobotReference.load(self, str(p)) for p in paths])
+        return ClipStartVelocityCommand(self, starts, share)
 
     def sensors(self) -> list[SensorRequest]:
         bodies = self.task_cfg.key_bodies

@@ -28,16 +28,6 @@ class ClipRows:
     """(T, goal_dim) float32 backward rows."""
 
 
-class StartFrames:
-    """Every frame of some clips, concatenated (`RobotReference` tensors): states an episode may
-    start from (`reference_state` at any frame index below `num_frames`)."""
-
-    def __init__(self, refs: list[RobotReference]) -> None:
-        for name in ("root_pos", "root_quat", "root_lin_vel", "root_ang_vel", "joint_pos", "joint_vel"):
-            setattr(self, name, torch.cat([getattr(ref, name) for ref in refs]))
-        self.num_frames = len(self.joint_pos)
-
-
 def encode_reference(scratch, ref: RobotReference) -> torch.Tensor:
     """(T, goal_dim) float32 backward rows of every frame of `ref`, computed in `scratch` (an FB task
     env, whose own state this overwrites)."""

@@ -27,14 +27,14 @@ from legged_rl.motion.data import expand_clips
 from legged_rl.sim.model import SensorRequest
 from legged_rl.terms.prompts import resolve_prompt, split_features
 from legged_rl.terms.registry import reward_weights
+from tasks.clip_starts import StartFrames, clip_start_state
 from tasks.fb.expert import (
     ENCODE_ENVS,
     ExpertMotions,
-    StartFrames,
     encode_clips,
     encode_reference,
 )
-from tasks.tracking.tracking import RobotReference, reference_state
+from tasks.tracking.tracking import RobotReference
 
 BACKWARD_GROUP = "backward"
 """The observation group B reads."""
@@ -53,19 +53,7 @@ class PromptCommand(CommandTerm):
     def reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         if self.starts is None:
             return None
-        env, g = self.env, self.env.generator
-        qpos, qvel = env.default_reset_state(ids)
-        pick = torch.rand(len(ids), generator=g) < self.clip_share
-        if pick.any():
-            frames = torch.randint(0, self.starts.num_frames, (int(pick.sum()),), generator=g)
-            root = env.root_qpos
-            spawn = qpos[pick, root : root + 3].clone()  # the env's spawn point, at the default height
-            clip_qpos, clip_qvel = reference_state(env, qpos[pick], self.starts, frames)
-            # The clip's pose and height above the floor, moved onto this env's spawn point.
-            clip_qpos[:, root : root + 2] = spawn[:, :2]
-            clip_qpos[:, root + 2] += spawn[:, 2] - env.robot_cfg.init_base_height_m
-            qpos[pick], qvel[pick] = clip_qpos, clip_qvel
-        return qpos, qvel
+        return clip_start_state(self.env, ids, self.starts, self.clip_share)
 
     def contract(self) -> dict:
         return {"kind": "prompt", "params": {}}
