@@ -6,8 +6,8 @@ measured the same way as the clip (issue 23: AMP against a task-only policy).
 
 Each policy walks `--seconds` at each speed (vy = yaw rate = 0) on its target model (default: the
 contract's sim2sim target), from the default pose; the first `--settle` seconds are left out. From
-the body positions of the feet (`--feet`, the G1's ankle roll links by default) and the joint angles, for the policy's
-rollout and for the clip alike:
+the body positions of the feet (`--feet`, the G1's ankle roll links by default) and the joint
+angles, for the policy's rollout and for the clip alike:
 
 - stance: a foot is in stance while it is within 3 cm of its lowest height in the window and moves
   slower than 0.3 m/s horizontally, phases under 0.1 s merged into their neighbours (a kinematic
