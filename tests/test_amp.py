@@ -260,3 +260,29 @@ def test_tiny_quad_amp_smoke_discriminator_separates_and_the_policy_chases_the_s
         assert curves["style_reward"][0] > 0.6  # an untrained discriminator scores both alike
     # The policy paid for style looks more like the clip to the same discriminator than one that is not.
     assert paid["style_reward"][-5:].mean() > unpaid["style_reward"][-5:].mean() + 0.05, (paid, unpaid)
+
+
+def test_checkpoints_carry_the_discriminator_and_init_from_leaves_it(tmp_path: Path):
+    from legged_rl.train import rsl_rl_runner
+
+    clip = _stand_clip(tmp_path / "stand.npz")
+    cfg = small_config(*_tiny_quad_amp("algo.discriminator.hidden_dims=[16]", clip=clip))
+    saved = rsl_rl_runner(cfg, make_env(cfg), str(tmp_path / "a"))
+    with torch.no_grad():
+        saved.alg.discriminator.head.weight.fill_(0.25)
+    path = tmp_path / "model_0.pt"
+    saved.save(str(path))
+    resumed = rsl_rl_runner(cfg, make_env(cfg), str(tmp_path / "b"))
+    resumed.load(str(path))
+    torch.testing.assert_close(resumed.alg.discriminator.head.weight, saved.alg.discriminator.head.weight)
+    fresh = rsl_rl_runner(cfg, make_env(cfg), str(tmp_path / "c"))
+    fresh.init_weights(path)  # init_from: the actor and critic only
+    assert not torch.equal(fresh.alg.discriminator.head.weight, saved.alg.discriminator.head.weight)
+
+
+def test_amp_on_a_task_without_an_amp_group_is_one_line(tmp_path: Path):
+    from legged_rl.train import rsl_rl_runner
+
+    cfg = small_config("task=velocity_flat_tiny_quad", "algo=amp")
+    with pytest.raises(UserError, match="algo=amp needs an AMP task"):
+        rsl_rl_runner(cfg, make_env(cfg), str(tmp_path))

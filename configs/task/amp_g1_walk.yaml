@@ -58,15 +58,19 @@ observations:
       - {name: key_body_pos_b}
 terminations:
   fall: {}  # pelvis below 0.45 m or tilted past 1 rad (robot g1_fb)
+# Per step the sum must stay positive while the policy still flails, or ending an episode early is
+# what pays: 29 joints of action noise cost ~0.06 per step at action_rate -0.05 (session 13), so
+# regularisers are light and an alive bonus keeps living worth it; the style reward does the rest.
 rewards:
   track_lin_vel_xy: 1.0
   track_lin_vel_xy_fine: {term: track_lin_vel_xy, weight: 1.0, params: {sigma: 0.1}}
   track_ang_vel_z: 0.5
   track_ang_vel_z_fine: {term: track_ang_vel_z, weight: 0.5, params: {sigma: 0.1}}
-  lin_vel_z: -1.0
+  alive: 0.5
+  lin_vel_z: -0.5
   ang_vel_xy: -0.05
-  action_rate: -0.05
-  joint_limits: -5.0
+  action_rate: -0.005
+  joint_limits: -1.0
   termination: -10.0
 tracking_sigma: 0.25
 randomization:
