@@ -24,7 +24,9 @@ STUDENT = ["algo=distillation", "task.history_length=3"]
 @pytest.fixture(scope="module")
 def teacher_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     run_dir = tmp_path_factory.mktemp("teacher") / "run"
-    train(small_config("max_iterations=3", "algo.num_steps_per_env=8", f"run_dir={run_dir}"))
+    # algo=ppo: the [128, 128, 128] teacher these tests were measured with (the tiny quad's own
+    # recipe is ppo_small, [64, 64], whose 4x-scaled labels the student takes longer to match).
+    train(small_config("algo=ppo", "max_iterations=3", "algo.num_steps_per_env=8", f"run_dir={run_dir}"))
     # A 3-iteration actor still acts near zero, like an untrained student. Scale its output layer
     # so the labels differ clearly from the student's first actions: there is a gap to close.
     checkpoint = latest_checkpoint(run_dir)
