@@ -107,7 +107,7 @@ class AMPPPO(PPO):
         disc, n = self.discriminator, self.disc_batch_size
         # The standardisation follows both kinds of transition, as they are now.
         disc.normalizer.update(self.replay.sample(n))
-        disc.normalizer.update(self.expert[torch.randint(0, len(self.expert), (n,))])
+        disc.normalizer.update(self.expert_batch(n))
         sums = dict.fromkeys(
             (
                 "discriminator_loss",
@@ -121,7 +121,7 @@ class AMPPPO(PPO):
             0.0,
         )
         for _ in range(self.disc_steps):
-            expert = self.expert[torch.randint(0, len(self.expert), (n,))]
+            expert = self.expert_batch(n)
             terms = discriminator_loss(
                 disc,
                 expert,
@@ -141,6 +141,10 @@ class AMPPPO(PPO):
             sums["expert_accuracy"] += (terms.expert_scores > 0).float().mean().item()
             sums["policy_accuracy"] += (terms.policy_scores < 0).float().mean().item()
         return {k: v / self.disc_steps for k, v in sums.items()}
+
+    def expert_batch(self, count: int) -> torch.Tensor:
+        """`count` expert transitions drawn uniformly, with replacement."""
+        return self.expert[torch.randint(0, len(self.expert), (count,))]
 
     # ----- checkpoints -----
     def save(self) -> dict:
