@@ -8,7 +8,7 @@ name: amp
 actor_hidden_dims: [128, 64, 32]
 critic_hidden_dims: [128, 64, 32]
 task_weight: 1.0
-style_weight: 1.5
+style_weight: 2.0
 discriminator:
   hidden_dims: [512, 256]
   learning_rate: 1.0e-4

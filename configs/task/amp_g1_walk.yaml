@@ -11,12 +11,16 @@ name: amp_g1_walk
 description: Unitree G1 (29 joints) walks to velocity commands in the style of a walk clip (AMP)
 entry_point: tasks.amp.amp_task:AMPTask
 episode_length_s: 20.0
+# Commands stay where the data is: the one walk clip goes forward at 0.7 m/s, turning gently (yaw
+# rate std 0.43 rad/s), never backward, sideways or standing. Wider ranges (-0.5..1 m/s, +-0.3 m/s
+# sideways, +-1 rad/s, 10 % standing) left the discriminator at 0.999 accuracy from iteration ~90 and
+# the style reward at 0.03 (session 13, 700 iterations): states the clip never shows are easy to tell.
 commands:
-  lin_vel_x: [-0.5, 1.0]
-  lin_vel_y: [-0.3, 0.3]
-  ang_vel_yaw: [-1.0, 1.0]
+  lin_vel_x: [0.0, 1.0]
+  lin_vel_y: [-0.2, 0.2]
+  ang_vel_yaw: [-0.5, 0.5]
   resample_s: 5.0
-  standing_fraction: 0.1
+  standing_fraction: 0.0
 amp_clips:
   - assets/motions/g1/deepmimic_walk.npz
 key_bodies: [left_ankle_roll_link, right_ankle_roll_link, left_wrist_yaw_link, right_wrist_yaw_link]

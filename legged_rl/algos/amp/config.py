@@ -40,6 +40,6 @@ class AMPAlgoConfig(AlgoConfig):
     actor_hidden_dims: list[int] = field(default_factory=lambda: [128, 64, 32])
     critic_hidden_dims: list[int] = field(default_factory=lambda: [128, 64, 32])
     task_weight: float = 1.0
-    style_weight: float = 1.5
+    style_weight: float = 2.0
     """Per second, like the task's reward weights (the env pays each term times the control dt)."""
     discriminator: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
