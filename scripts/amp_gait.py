@@ -3,6 +3,7 @@ measured the same way as the clip (issue 23: AMP against a task-only policy).
 
     python scripts/amp_gait.py amp=A.onnx task_only=B.onnx --clip assets/motions/g1/deepmimic_walk.npz
         [--speeds 0.5 1.0] [--seconds 12] [--settle 2] [--model MJCF] [--json OUT.json]
+        [--markdown OUT.md] [--frame OUT.png]
 
 Each policy walks `--seconds` at each speed (vy = yaw rate = 0) on its target model (default: the
 contract's sim2sim target), from the default pose; the first `--settle` seconds are left out. From
@@ -22,23 +23,30 @@ angles, for the policy's rollout and for the clip alike:
 - velocity RMSE (m/s) of the planar base velocity against the command.
 
 "Closer to the reference" is |policy - clip| for the first three, the distance itself for the
-joint angles, and lower for the cost of transport (the clip's is not measured).
+joint angles (mean over all joints), and lower for the cost of transport (the clip's is not
+measured). With two policies, the first (the candidate) is judged against the second at each speed:
+closer on at least 4 of these 5 measures, and its velocity RMSE within 0.05 m/s of the second's
+(issue 23). `--frame` draws, side by side, the clip and each policy at the first speed, filmed from
+the side at four instants a quarter of the clip's stride apart.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
-import mujoco
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads, as legged_rl does: --frame renders offscreen
 
-from legged_rl.eval.policy import Policy
-from legged_rl.eval.robot import Robot, contract_model
-from legged_rl.motion.cli import load_robot_clip
-from legged_rl.motion.lookup import resample
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from legged_rl.eval.policy import Policy  # noqa: E402
+from legged_rl.eval.robot import Robot, contract_model  # noqa: E402
+from legged_rl.motion.cli import load_robot_clip  # noqa: E402
+from legged_rl.motion.lookup import resample  # noqa: E402
 
 STANCE_HEIGHT_M = 0.03
 STANCE_SPEED_MPS = 0.3
@@ -109,6 +117,7 @@ def joint_distances(policy_q: np.ndarray, clip_q: np.ndarray, names: list[str]) 
     return {
         "joint_w1_legs_rad": float(np.mean(legs)) if legs else float("nan"),
         "joint_w1_arms_rad": float(np.mean(arms)) if arms else float("nan"),
+        "joint_w1_mean_rad": float(np.mean(list(per_joint.values()))),
         "joint_w1_rad": per_joint,
     }
 
@@ -126,7 +135,7 @@ def walk(
     robot.command = np.array([speed, 0.0, 0.0])
     dt = c.control_dt_s
     sub_dt = dt / robot.substeps
-    foot_pos, joint_pos, lin_err, work = [], [], [], 0.0
+    foot_pos, joint_pos, qpos, lin_err, work = [], [], [], [], 0.0
     start_x, fell = None, False
     for step in range(int(round(seconds / dt))):
         robot.step(policy.act(policy.observe(robot.state()), step))
@@ -139,6 +148,7 @@ def walk(
             start_x = robot.base_position()[:2].copy()
         foot_pos.append(robot.data.xpos[feet].copy())
         joint_pos.append(robot.data.qpos[robot.joints.qpos_adr].copy())
+        qpos.append(robot.data.qpos.copy())
         lin, _ = robot.base_velocity()
         lin_err.append(float(np.sum((lin - robot.command[:2]) ** 2)))
         work += float(np.sum(np.abs(robot.joint_torque() * robot.joint_velocity())) * sub_dt * robot.substeps)
@@ -149,6 +159,8 @@ def walk(
         "fell": False,
         "foot_pos": np.array(foot_pos),
         "joint_pos": np.array(joint_pos),
+        "qpos": np.array(qpos),
+        "robot": robot,
         "joint_names": list(c.joint_names),
         "dt": dt,
         "lin_vel_rmse_mps": float(np.sqrt(np.mean(lin_err))),
@@ -167,7 +179,150 @@ def clip_reference(clip_path: str, fps: float, foot_bodies: list[str], joint_nam
         **gait_measures(clip.body_pos[:, feet], dt),
         "speed_mps": float(speed),
         "joint_pos": clip.joint_pos[:, joints],
+        "clip": clip,
     }
+
+
+MEASURES = (
+    "stride_frequency_hz",
+    "duty_factor",
+    "foot_clearance_m",
+    "joint_w1_mean_rad",
+    "cost_of_transport",
+)
+"""The five gait measures of the verdict; the first three are compared to the clip's own value."""
+MATCHED = MEASURES[:3]
+MAX_RMSE_GAP_MPS = 0.05
+
+
+def distance_to_reference(measure: str, row: dict, reference: dict) -> float:
+    """How far a rollout is from the clip on one measure (lower is closer)."""
+    if measure in MATCHED:
+        return abs(row[measure] - reference[measure])
+    return row[measure]
+
+
+def judge(rows: list[dict], reference: dict, candidate: str, baseline: str) -> list[dict]:
+    """Per speed: on which measures `candidate` is closer to the clip than `baseline`, and whether
+    that is at least 4 of 5 with its velocity RMSE within `MAX_RMSE_GAP_MPS` of the baseline's."""
+    verdicts = []
+    for speed in sorted({r["speed_mps"] for r in rows}):
+        a = next(r for r in rows if r["policy"] == candidate and r["speed_mps"] == speed)
+        b = next(r for r in rows if r["policy"] == baseline and r["speed_mps"] == speed)
+        if a["fell"] or b["fell"]:
+            verdicts.append({"speed_mps": speed, "passed": not a["fell"], "note": "a policy fell"})
+            continue
+        closer = {
+            m: distance_to_reference(m, a, reference) < distance_to_reference(m, b, reference)
+            for m in MEASURES
+        }
+        rmse_gap = a["lin_vel_rmse_mps"] - b["lin_vel_rmse_mps"]
+        wins = sum(closer.values())
+        verdicts.append(
+            {
+                "speed_mps": speed,
+                "closer": closer,
+                "closer_count": wins,
+                "lin_vel_rmse_gap_mps": rmse_gap,
+                "passed": wins >= 4 and rmse_gap <= MAX_RMSE_GAP_MPS,
+            }
+        )
+    return verdicts
+
+
+def markdown(table: dict) -> str:
+    """The table of docs/amp.md: the clip, then every policy at every speed, then the verdicts."""
+    ref = table["reference"]
+    lines = [
+        "| rollout | speed (m/s) | stride (Hz) | duty | clearance (cm) | W1 legs / arms / all (rad) | CoT "
+        "| lin RMSE (m/s) |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| clip | {ref['speed_mps']:.2f} | {ref['stride_frequency_hz']:.2f} | {ref['duty_factor']:.2f} | "
+        f"{100 * ref['foot_clearance_m']:.1f} | 0 | - | - |",
+    ]
+    for r in table["rows"]:
+        if r["fell"]:
+            lines.append(f"| {r['policy']} | {r['speed_mps']:.1f} | fell | | | | | |")
+            continue
+        lines.append(
+            f"| {r['policy']} | {r['speed_mps']:.1f} | {r['stride_frequency_hz']:.2f} "
+            f"| {r['duty_factor']:.2f} | {100 * r['foot_clearance_m']:.1f} "
+            f"| {r['joint_w1_legs_rad']:.3f} / {r['joint_w1_arms_rad']:.3f} / {r['joint_w1_mean_rad']:.3f} "
+            f"| {r['cost_of_transport']:.2f} | {r['lin_vel_rmse_mps']:.3f} |"
+        )
+    for v in table.get("verdicts", []):
+        if "closer" not in v:
+            lines.append(f"\nAt {v['speed_mps']:.1f} m/s: {v['note']}.")
+            continue
+        which = ", ".join(m for m, c in v["closer"].items() if c) or "none"
+        lines.append(
+            f"\nAt {v['speed_mps']:.1f} m/s: {table['candidate']} closer on {v['closer_count']} of 5 "
+            f"({which}); "
+            f"lin RMSE {v['lin_vel_rmse_gap_mps']:+.3f} m/s against {table['baseline']}: "
+            f"**{'passed' if v['passed'] else 'missed'}**."
+        )
+    return "\n".join(lines) + "\n"
+
+
+FRAME_COLUMNS = 4
+FRAME_SIZE = (320, 400)  # width, height of one picture
+
+
+def side_frame(runs: dict[str, dict], reference: dict, out: Path) -> Path:
+    """A PNG grid: a row for the clip and each policy, filmed from its left side at the same four
+    instants (a quarter of the clip's stride apart, starting 1 s into the measured window)."""
+    from matplotlib import image as mpimg
+
+    from legged_rl.eval import hud
+    from legged_rl.eval.video import VideoLook, render_model
+    from legged_rl.motion import fk
+    from legged_rl.terms.quat import yaw_angle
+
+    first = next(iter(runs.values()))
+    robot, dt = first["robot"], first["dt"]
+    model = render_model(robot, VideoLook())
+    width, height = FRAME_SIZE
+    model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+    model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+    renderer = mujoco.Renderer(model, height, width)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+    data = mujoco.MjData(model)
+    quarter = 0.25 / reference["stride_frequency_hz"]
+    steps = [int(round((1.0 + k * quarter) / dt)) for k in range(FRAME_COLUMNS)]
+
+    clip = reference["clip"]
+    jids = fk.joint_ids(model, clip.joint_names)
+    clip_qpos = np.tile(model.qpos0, (clip.num_frames, 1))
+    clip_qpos[:, robot.root_qpos : robot.root_qpos + 3] = clip.root_pos
+    clip_qpos[:, robot.root_qpos + 3 : robot.root_qpos + 7] = clip.root_quat
+    clip_qpos[:, model.jnt_qposadr[jids]] = clip.joint_pos
+    rows = {"clip": clip_qpos} | {name: run["qpos"] for name, run in runs.items()}
+
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.distance, camera.elevation = 2.6, -8.0
+    picture_rows = []
+    try:
+        for name, qpos in rows.items():
+            pictures = []
+            for step in steps:
+                data.qpos[:] = qpos[min(step, len(qpos) - 1)]
+                mujoco.mj_forward(model, data)
+                base = data.qpos[robot.root_qpos : robot.root_qpos + 3]
+                camera.lookat[:] = [base[0], base[1], 0.55]
+                heading = float(yaw_angle(data.qpos[robot.root_qpos + 3 : robot.root_qpos + 7]))
+                camera.azimuth = np.degrees(heading) + 90.0  # from the robot's left
+                renderer.update_scene(data, camera=camera)
+                picture = np.array(renderer.render())
+                hud.draw_text(picture, f"{name} t+{(step - steps[0]) * dt:.2f}s", 8, 8)
+                pictures.append(picture)
+            picture_rows.append(np.concatenate(pictures, axis=1))
+    finally:
+        renderer.close()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    mpimg.imsave(out, np.concatenate(picture_rows, axis=0))
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -180,6 +335,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", default=None, help="MJCF to walk on (default: each contract's target)")
     parser.add_argument("--feet", nargs="+", default=["left_ankle_roll_link", "right_ankle_roll_link"])
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--markdown", type=Path, default=None, help="write the table here")
+    parser.add_argument("--frame", type=Path, default=None, help="side-by-side PNG at the first speed")
     args = parser.parse_args(argv)
     named = [p.split("=", 1) for p in args.policies]
     if any(len(n) != 2 for n in named):
@@ -187,8 +344,10 @@ def main(argv: list[str] | None = None) -> int:
 
     first = Policy(Path(named[0][1])).contract
     ref = clip_reference(args.clip, 1.0 / first.control_dt_s, args.feet, list(first.joint_names))
-    table = {"clip": args.clip, "reference": {k: v for k, v in ref.items() if k != "joint_pos"}, "rows": []}
-    print(f"reference {args.clip}: {json.dumps(table['reference'])}")
+    shown_ref = {k: v for k, v in ref.items() if k not in ("joint_pos", "clip")}
+    table: dict = {"clip": args.clip, "reference": shown_ref, "rows": []}
+    print(f"reference {args.clip}: {json.dumps(shown_ref)}")
+    framed = {}
     for name, path in named:
         for speed in args.speeds:
             run = walk(Path(path), speed, args.seconds, args.settle, args.model, args.feet)
@@ -197,11 +356,22 @@ def main(argv: list[str] | None = None) -> int:
                 row |= gait_measures(run["foot_pos"], run["dt"])
                 row |= joint_distances(run["joint_pos"], ref["joint_pos"], run["joint_names"])
                 row |= {k: run[k] for k in ("lin_vel_rmse_mps", "cost_of_transport", "distance_m")}
+                if speed == args.speeds[0]:
+                    framed[name] = run
             table["rows"].append(row)
             shown = {k: round(v, 3) for k, v in row.items() if isinstance(v, float)}
             print(f"{name} at {speed} m/s: {'FELL' if run['fell'] else json.dumps(shown)}")
+    if len(named) >= 2:
+        table["candidate"], table["baseline"] = named[0][0], named[1][0]
+        table["verdicts"] = judge(table["rows"], ref, named[0][0], named[1][0])
+    text = markdown(table)
+    print(text)
+    if args.markdown is not None:
+        args.markdown.write_text(text)
     if args.json is not None:
         args.json.write_text(json.dumps(table, indent=2) + "\n")
+    if args.frame is not None:
+        print(f"frame: {side_frame(framed, ref, args.frame)}")
     return 0
 
 
