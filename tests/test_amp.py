@@ -19,12 +19,14 @@ from legged_rl.algos.amp.discriminator import (
     style_reward,
 )
 from legged_rl.algos.amp.replay import TransitionReplay
+from legged_rl.compose import compose_config
 from legged_rl.errors import UserError
 from legged_rl.logging.mcap_log import read_run_scalars, run_segments
 from legged_rl.motion.cli import load_robot_clip
 from legged_rl.motion.clip import from_joint_trajectory
 from legged_rl.motion.lookup import resample
 from legged_rl.sim.model import ModelError
+from legged_rl.terms.registry import reward_weights
 from legged_rl.train import make_env, train
 from tasks.amp.amp_task import AMP_GROUP
 from tasks.amp.expert import ClipState, motion_frames, transitions
@@ -139,6 +141,18 @@ def test_replay_keeps_the_latest_rows_across_the_wrap():
 def test_an_empty_replay_cannot_be_sampled():
     with pytest.raises(RuntimeError, match="empty"):
         TransitionReplay(3, 2).sample(1)
+
+
+# ----- the tasks -----
+def test_amp_g1_style_pays_no_task_reward_and_commands_nothing():
+    cfg = compose_config(["task=amp_g1_style"])
+    # Its rewards merge onto amp_g1_walk's: each must be switched off, or the "style alone" run
+    # would be paid for standing still by the tracking terms.
+    assert reward_weights(cfg.task.rewards) == {}
+    c = cfg.task.commands
+    assert c.lin_vel_x == c.lin_vel_y == c.ang_vel_yaw == [0.0, 0.0]
+    assert cfg.task.reset_from_clips == 0.0
+    assert reward_weights(compose_config(["task=amp_g1_walk"]).task.rewards), "the walk task pays its terms"
 
 
 # ----- bad input -----

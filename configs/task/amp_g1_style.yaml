@@ -12,5 +12,17 @@ commands:
   lin_vel_y: [0.0, 0.0]
   ang_vel_yaw: [0.0, 0.0]
   standing_fraction: 0.0
-rewards: {}
+# A config inherits its defaults' rewards (an empty mapping merges to no change), so each of
+# amp_g1_walk's terms is switched off by a zero weight; tests/test_amp.py checks that none is left.
+rewards:
+  track_lin_vel_xy: 0.0
+  track_lin_vel_xy_fine: {term: track_lin_vel_xy, weight: 0.0}
+  track_ang_vel_z: 0.0
+  track_ang_vel_z_fine: {term: track_ang_vel_z, weight: 0.0}
+  alive: 0.0
+  lin_vel_z: 0.0
+  ang_vel_xy: 0.0
+  action_rate: 0.0
+  joint_limits: 0.0
+  termination: 0.0
 reset_from_clips: 0.0
