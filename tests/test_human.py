@@ -162,6 +162,20 @@ def test_deepmimic_malformed(tmp_path):
         load_human(tmp_path / "leg.txt")
 
 
+def test_deepmimic_frame_held_twice_as_long_is_respaced(tmp_path):
+    # DeepMimic's roll holds one frame for two steps: the player shows it that long, so the loader
+    # puts the motion on a uniform grid instead of refusing it (an uneven 1.3x step is still refused).
+    times = [0.1, 0.2, 0.1, 0.0]
+    xs = [0.0, 0.1, 0.3, 0.4]
+    m = load_human(
+        _dm_files(tmp_path, [_dm_frame(dt, (x, 0.9, 0), 0.0) for dt, x in zip(times, xs, strict=True)])
+    )
+    assert m.fps == 10.0 and m.num_frames == 5
+    np.testing.assert_allclose(m.positions[:, 0, 0], [0.0, 0.1, 0.2, 0.3, 0.4], atol=1e-12)
+    with pytest.raises(MotionError, match="frame times"):
+        load_human(_dm_files(tmp_path, [_dm_frame(dt, (0, 0.9, 0), 0.0) for dt in (0.1, 0.13, 0.1, 0.0)]))
+
+
 def test_unknown_format(tmp_path):
     bad = tmp_path / "clip.csv"
     bad.write_text("1,2,3\n")

@@ -17,7 +17,7 @@ from legged_rl.cli import main
 from legged_rl.motion.clip import MotionError, load_clip
 from legged_rl.motion.data import G1, load_model, motion_data_dir
 from legged_rl.motion.human import load_human, parse_bvh
-from legged_rl.motion.retarget import RetargetConfig, retarget, standing_height
+from legged_rl.motion.retarget import RetargetConfig, retarget, source_contacts, standing_height
 
 DATA = motion_data_dir()
 DEEPMIMIC = DATA / "human" / "deepmimic" if DATA is not None else None
@@ -116,7 +116,7 @@ def test_g1_standing_height():
 def test_synthetic_standing_human(tmp_path):
     human = _synthetic(tmp_path)
     assert human.skeleton == "cmu" and 1.4 < human.height_m < 1.55
-    clip = retarget(human, "g1")
+    clip = retarget(human, "g1", RetargetConfig(pin_feet=False))  # the feet follow the glide
     report = _check_valid(clip)
     # standing, gliding forward: feet on the floor, sliding at the glide speed, legs nearly straight
     glide_m_per_s = 0.1 * 0.0254 / 0.45 * report["scales"]["legs"] * human.fps
@@ -126,6 +126,63 @@ def test_synthetic_standing_human(tmp_path):
     assert np.abs(knees).max() < 0.4
     # the root glides 11 x 0.1 units x 0.0564 m forward, times the leg scale (~0.74)
     assert report["root_travel_m"] == pytest.approx(1.1 * 0.0254 / 0.45 * report["scales"]["legs"], rel=0.1)
+
+
+def _stance_skate(clip, foot):
+    return clip.header["retarget_report"]["checks"]["foot_skate"]["feet"][foot]["mean_mps"]
+
+
+def test_planted_source_feet_stay_planted(tmp_path):
+    # the person glides 0.85 m/s on its feet; a contact speed above that makes the detector call
+    # both feet planted, so pinning must hold them while the pelvis moves on (off: they slide)
+    human = _synthetic(tmp_path, frames=12, step=0.5)
+    fast = {"source_contact_speed_m_per_s": 5.0}
+    on = retarget(human, "g1", RetargetConfig(**fast))
+    off = retarget(human, "g1", RetargetConfig(pin_feet=False, **fast))
+    for foot in G1.foot_bodies:
+        assert _stance_skate(on, foot) < 0.05  # the check's limit is 0.5
+        assert _stance_skate(off, foot) > 0.4
+    assert on.header["retarget_report"]["source_contact_share"] == {"left_foot": 1.0, "right_foot": 1.0}
+    _check_valid(on, report_bounds=(0.1, 0.3))
+
+
+def test_source_contacts_on_a_hand_made_trajectory():
+    # 30 fps, a floor at z = 0.07: down and still (0-9) but for a one-frame hop (5); swing 10 cm up
+    # at 1.5 m/s (11-19) with a one-frame dip to the floor (15); down and still again (20-29)
+    z = np.full(30, 0.07)
+    z[10:20], z[5], z[15] = 0.17, 0.12, 0.07
+    x = np.concatenate([np.zeros(10), np.arange(10) * 0.05, np.full(10, 0.45)])
+    points = np.stack([x, np.zeros(30), z], axis=1)
+    cfg = RetargetConfig(source_contact_debounce_s=0.07)  # 2 frames at 30 fps
+    expect = np.r_[np.ones(10), np.zeros(10), np.ones(10)].astype(bool)
+    np.testing.assert_array_equal(source_contacts(points, 30.0, cfg), expect)
+    assert not source_contacts(points, 30.0, RetargetConfig(source_contact_debounce_s=0.0))[5]  # a hop
+    # the dip is fast (1.5 m/s): no contact; were it slow, the debounce would still drop one frame
+    sloppy = {"source_contact_speed_m_per_s": 10.0}
+    assert not source_contacts(points, 30.0, RetargetConfig(source_contact_debounce_s=0.07, **sloppy))[15]
+    assert source_contacts(points, 30.0, RetargetConfig(source_contact_debounce_s=0.0, **sloppy))[15]
+    # a second point (a toe) resting on the floor through the swing plants the foot there
+    toe = points.copy()
+    toe[10:20, 0], toe[10:20, 2] = 0.0, 0.07
+    assert source_contacts(np.stack([points, toe], axis=1), 30.0, cfg)[10:19].all()
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("pin_cost", -1.0),
+        ("source_contact_height_m", float("nan")),
+        ("source_contact_speed_m_per_s", 0.0),
+        ("source_floor_quantile", 1.5),
+        ("source_contact_debounce_s", -0.1),
+        ("swing_clearance_m", float("inf")),
+    ],
+)
+def test_bad_pinning_settings_are_one_line_errors(tmp_path, field, value):
+    human = _synthetic(tmp_path, frames=2)
+    with pytest.raises(MotionError, match=field) as err:
+        retarget(human, config=RetargetConfig(**{field: value}))
+    assert "\n" not in str(err.value)
 
 
 def test_knee_beyond_its_limit_stays_inside(tmp_path):
@@ -171,6 +228,8 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
         [str(good), "--out", str(tmp_path / "out.csv")],
         [str(good), "--out", out, "--frames", "ten"],
         [str(good), "--out", out, "--set", "wings=2"],
+        [str(good), "--out", out, "--set", "pin_cost=-5"],
+        [str(good), "--out", out, "--set", "pin_feet=maybe"],
         [str(good), "--out", out, "--robot", "nao"],
     ]
     for args in cases:
@@ -226,6 +285,17 @@ def test_real_walk_and_run_go_forward(real_clips):
 
 
 @needs_data
+def test_real_walk_keeps_its_stance_feet_planted():
+    # the DeepMimic walk (one cycle): pinning off fails the checks' skating limit, on passes it
+    human = load_human(DEEPMIMIC / "humanoid3d_walk.txt")
+    on, off = retarget(human), retarget(human, config=RetargetConfig(pin_feet=False))
+    on_report, off_report = on.header["retarget_report"], off.header["retarget_report"]
+    assert off_report["checks"]["foot_skate"]["mean_mps"] > 0.5 and not off_report["checks"]["passed"]
+    assert on_report["checks"]["foot_skate"]["mean_mps"] < 0.15 and on_report["checks"]["passed"]
+    _check_valid(on, report_bounds=(0.06, 0.25))
+
+
+@needs_data
 def test_real_knee_hyperextension_is_clamped(tmp_path):
     # the walk's first 15 frames with both knees forced to +0.7 rad (DeepMimic knees end at 0)
     doc = json.loads((DEEPMIMIC / "humanoid3d_walk.txt").read_text())
@@ -233,7 +303,8 @@ def test_real_knee_hyperextension_is_clamped(tmp_path):
     frames[:, [20, 34]] = 0.7  # right_knee, left_knee columns of humanoid3d's frame layout
     shutil.copy(DEEPMIMIC / "humanoid3d.txt", tmp_path / "humanoid3d.txt")
     (tmp_path / "hyper.txt").write_text(json.dumps({"Loop": "none", "Frames": frames.tolist()}))
-    clip = retarget(load_human(tmp_path / "hyper.txt"))
+    # pinning off: its swing clearance rightly bends the straight-legged swing knee a little
+    clip = retarget(load_human(tmp_path / "hyper.txt"), config=RetargetConfig(pin_feet=False))
     q = np.asarray(clip.joint_pos)
     for name in ("left_knee_joint", "right_knee_joint"):
         knee = q[:, G1.joint_names.index(name)]

@@ -222,6 +222,53 @@ def _deepmimic_rest_height(joints: list[dict], bodies: list[dict]) -> float | No
     return hi - lo if math.isfinite(hi - lo) else None
 
 
+def _deepmimic_sole_points(bodies: list[dict], names: list[str]) -> list[tuple[str, int, np.ndarray]]:
+    """End points `<side>_heel` and `<side>_toe` under each ankle: the back and front of its foot
+    box's sole (the retargeter's foot-contact points), as (name, parent index, offset)."""
+    out = []
+    for b in bodies:
+        name = str(b.get("Name", ""))
+        if not name.endswith("_ankle") or b.get("Shape") != "box" or name not in names:
+            continue
+        if any(float(b.get(k, 0.0)) != 0.0 for k in ("AttachThetaX", "AttachThetaY", "AttachThetaZ")):
+            continue  # a rotated shape: its sole is not along the ankle's axes
+        centre = np.array([float(b[k]) for k in ("AttachX", "AttachY", "AttachZ")])
+        half_length, half_height = float(b["Param0"]) / 2.0, float(b["Param1"]) / 2.0
+        side = name[: -len("ankle")]
+        for end, sign in (("heel", -1.0), ("toe", 1.0)):
+            offset = centre + np.array([sign * half_length, -half_height, 0.0])  # x forward, y up
+            out.append((f"{side}{end}", names.index(name), offset))
+    return out
+
+
+def _held_frames_only(dts: np.ndarray, step: float) -> bool:
+    """Whether every frame time is `step`, or (the roll's one frame) within 5 % of a whole multiple of
+    it: a frame held for two or more steps, which `_resample_uniform` spreads out again."""
+    ratio = dts / step
+    return bool(
+        np.all((np.abs(ratio - 1.0) < 1e-4) | ((ratio > 1.5) & (np.abs(ratio - np.round(ratio)) < 0.05)))
+    )
+
+
+def _resample_uniform(
+    dts: np.ndarray, step: float, root_pos: np.ndarray, local: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Root positions (T, 3) and local joint quaternions (T, J, 4) with uneven frame times `dts`
+    (DeepMimic's roll holds one frame twice as long as the others) put on a uniform grid of `step` s:
+    the player holds each frame for its own time, so that timing is the motion's. Linear blends;
+    each quaternion first turned into its predecessor's hemisphere, then renormalised."""
+    times = np.concatenate([[0.0], np.cumsum(dts)])[: root_pos.shape[0]]
+    grid = np.arange(0.0, times[-1] + 0.5 * step, step)
+    local = local.copy()
+    for t in range(1, local.shape[0]):
+        flip = np.sum(local[t] * local[t - 1], axis=-1) < 0
+        local[t, flip] *= -1.0
+    flat = local.reshape(local.shape[0], -1)
+    pos = np.column_stack([np.interp(grid, times, root_pos[:, c]) for c in range(3)])
+    quat = np.column_stack([np.interp(grid, times, flat[:, c]) for c in range(flat.shape[1])])
+    return pos, quat_normalize(quat.reshape(grid.size, *local.shape[1:]))
+
+
 def load_deepmimic(path: str | Path, skeleton: str | Path | None = None) -> HumanMotion:
     """A DeepMimic motion (`{"Loop", "Frames": [[dt, root pos 3, root quat 4, joints...]]}`) driving
     the skeleton `skeleton` (default: `humanoid3d.txt` beside the motion). Adds one end point,
@@ -244,9 +291,10 @@ def load_deepmimic(path: str | Path, skeleton: str | Path | None = None) -> Huma
         raise MotionError(f"{path.name}: frames have {frames.shape[1]} values, expected {width}")
     _check_finite(path.name, frames)
     dts = frames[:-1, 0] if frames.shape[0] > 1 else frames[:, 0]
-    if np.any(dts <= 0) or np.ptp(dts) > 1e-4 * dts.mean():
+    step = float(np.median(dts))
+    if np.any(dts <= 0) or not _held_frames_only(dts, step):
         raise MotionError(f"{path.name}: frame times must be positive and uniform")
-    fps = _snap_fps(1.0 / float(dts.mean()))
+    fps = _snap_fps(1.0 / step)
 
     t, nj = frames.shape[0], len(joints)
     local = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (t, nj, 1))
@@ -265,6 +313,10 @@ def load_deepmimic(path: str | Path, skeleton: str | Path | None = None) -> Huma
     if np.any(norms < 1e-6):
         raise MotionError(f"{path.name}: a joint quaternion has zero length")
     local = local / norms[..., None]
+    root_pos = frames[:, 1:4]
+    if np.ptp(dts) > 1e-4 * step:
+        root_pos, local = _resample_uniform(dts, step, root_pos, local)
+        t = local.shape[0]
 
     names = [str(j["Name"]) for j in joints]
     parents = [int(j["Parent"]) for j in joints]
@@ -277,7 +329,12 @@ def load_deepmimic(path: str | Path, skeleton: str | Path | None = None) -> Huma
         head_off = [float(neck_body[k]) for k in ("AttachX", "AttachY", "AttachZ")]
         offsets = np.vstack([offsets, head_off])
         local = np.concatenate([local, np.tile([1.0, 0.0, 0.0, 0.0], (t, 1, 1))], axis=1)
-    pos, rot = _fk(parents, offsets, local, frames[:, 1:4])
+    for name, parent, offset in _deepmimic_sole_points(bodies, names):
+        names.append(name)
+        parents.append(parent)
+        offsets = np.vstack([offsets, offset])
+        local = np.concatenate([local, np.tile([1.0, 0.0, 0.0, 0.0], (t, 1, 1))], axis=1)
+    pos, rot = _fk(parents, offsets, local, root_pos)
     pos, rot = _to_zup(DEEPMIMIC_TO_ZUP, pos, rot)
     beside = _licence_beside(path)
     known = beside.startswith("MIT") and "Peng" in beside

@@ -22,6 +22,10 @@ The pipeline, per clip:
    (temporal smoothness), `ConfigurationLimit` (joint limits as hard constraints of the QP, so every
    iterate stays inside them), solved with `mink.solve_ik` for a few iterations per frame, warm
    started from the previous frame.
+   Stance feet (`pin_feet`, on by default): where a source foot's heel or toe is low and slow
+   (`source_contacts`), the robot foot's task gets `pin_cost` and a target held still from touchdown
+   to lift-off, on the floor; in between, the foot's collision geoms keep `swing_clearance_m` off
+   the floor (the floor constraint's margin, per foot).
 5. A zero-phase Gaussian low-pass over the root and the joint angles (a convex average: it cannot
    leave the joint limits), then grounding: the root is shifted so that the feet's lowest point in
    stance sits at z = 0, and frames where a foot still dips below the floor are lifted.
@@ -226,6 +230,26 @@ class RetargetConfig:
     """A foot slower than this (horizontally) counts as in stance, for the ground shift."""
     contact_height_m: float = 0.01
     """A foot whose lowest point is below this height counts as on the floor (foot skating)."""
+    pin_feet: bool = True
+    """Pin each robot foot in the world while the source foot is in contact (`source_contacts`): its
+    key point holds one place from touchdown to lift-off (horizontally the median of its targets
+    over the contact, `pin_targets`; vertically the floor)."""
+    pin_cost: float = 100.0
+    """Position cost of a pinned foot (the free foot's is `position_costs`; the pelvis's is 5)."""
+    swing_clearance_m: float = 0.04
+    """With `pin_feet`: while a foot's source is not in contact, the IK's floor constraint keeps that
+    robot foot's collision geoms this far above the floor (0: the floor itself). The scaled human's
+    swing toe skims the floor at 1-3 cm while moving at 2-3 m/s (DeepMimic walk, jog); on the G1's
+    longer, rigid sole that is a scuff along the floor, not a step."""
+    source_contact_height_m: float = 0.03
+    """A source foot point within this height of its floor level (source metres) may be in contact."""
+    source_contact_speed_m_per_s: float = 0.5
+    """A source foot point slower than this (horizontally, source m/s) may be in contact."""
+    source_floor_quantile: float = 0.05
+    """A source foot point's floor level: this quantile of its height over the clip (the clips' floor
+    is not always z = 0, and the ankle stands above the sole by a skeleton-specific height)."""
+    source_contact_debounce_s: float = 0.05
+    """Contacts and gaps between them shorter than this are dropped (a one-frame flicker is noise)."""
 
 
 # --- small helpers ----------------------------------------------------------------------------------
@@ -516,6 +540,164 @@ def robot_leg_length(model: mujoco.MjModel, hip_body: str, foot_geoms: np.ndarra
     return float(data.xpos[model.body(hip_body).id, 2] - sole)
 
 
+# --- stance-foot pinning ---------------------------------------------------------------------------
+
+FOOT_KEYS = ("left_foot", "right_foot")
+"""Key points that `pin_feet` holds in place while their source foot is in contact."""
+
+
+HUMAN_CONTACT_POINTS: dict[str, dict[str, tuple[str, ...]]] = {
+    # DeepMimic: the back and front of the foot box's sole (end points the reader adds)
+    "deepmimic_humanoid3d": {
+        "left_foot": ("left_heel", "left_toe"),
+        "right_foot": ("right_heel", "right_toe"),
+    },
+    # CMU: the ankle (above the heel) and the toe joint (the ball of the foot)
+    "cmu": {"left_foot": ("LeftAnkle", "LeftToe"), "right_foot": ("RightAnkle", "RightToe")},
+}
+"""Source points whose contact with the floor plants each foot (any of them; default: the foot key
+point's own)."""
+
+
+def _runs(mask: np.ndarray, value: bool = True) -> list[tuple[int, int]]:
+    """`[start, stop)` of each run of `value` in the boolean `mask` (T,)."""
+    edges = np.diff(np.concatenate([[0], (mask == value).astype(int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
+def _debounce(mask: np.ndarray, frames: int) -> np.ndarray:
+    """`mask` with inner gaps shorter than `frames` filled, then contacts shorter than `frames` dropped
+    unless they touch the clip's ends (a contact cut by the clip's end is still a contact)."""
+    out = mask.copy()
+    for start, stop in _runs(out, False):
+        if stop - start < frames and start > 0 and stop < out.size:
+            out[start:stop] = True
+    for start, stop in _runs(out, True):
+        if stop - start < frames and start > 0 and stop < out.size:
+            out[start:stop] = False
+    return out
+
+
+def source_contacts(points: np.ndarray, fps: float, cfg: RetargetConfig) -> np.ndarray:
+    """Frames (T,) bool where a source foot is on the floor, from its contact points `points` (T, 3)
+    or (T, P, 3): some point within `source_contact_height_m` of its own floor level (the
+    `source_floor_quantile` of its height) and slower than `source_contact_speed_m_per_s`
+    horizontally, debounced by `source_contact_debounce_s`. Heel and toe both count: in a rolling
+    step the heel holds still, then the toe, while the ankle between them moves throughout."""
+    pts = points[:, None] if points.ndim == 2 else points
+    z = pts[..., 2]  # (T, P)
+    floor = np.quantile(z, cfg.source_floor_quantile, axis=0)
+    if pts.shape[0] > 1:
+        speed = np.linalg.norm(np.gradient(pts[..., :2], 1.0 / fps, axis=0), axis=-1)
+    else:
+        speed = np.zeros(z.shape)
+    low_and_slow = (z - floor < cfg.source_contact_height_m) & (speed < cfg.source_contact_speed_m_per_s)
+    return _debounce(low_and_slow.any(axis=1), max(1, int(round(cfg.source_contact_debounce_s * fps))))
+
+
+def pin_targets(
+    target_pos: np.ndarray, keys: list[str], contacts: dict[str, np.ndarray], floor_z: dict[str, float]
+) -> np.ndarray:
+    """`target_pos` (T, K, 3) with each contacting foot held from touchdown to lift-off: horizontally
+    at the median of its targets over the contact (the human's ankle rolls forward over a planted
+    foot; the median halves the jump into the swing at either end, where holding the touchdown
+    point would put it all at lift-off), vertically at `floor_z[key]` (its site's height when the
+    sole is flat on the floor)."""
+    out = target_pos.copy()
+    for key, mask in contacts.items():
+        k = keys.index(key)
+        for start, stop in _runs(mask):
+            out[start:stop, k, :2] = np.median(target_pos[start:stop, k, :2], axis=0)
+            out[start:stop, k, 2] = floor_z[key]
+    return out
+
+
+def _site_floor_height(ik: _IkModel, key: str, geoms: np.ndarray) -> float:
+    """Height of key point `key`'s site above the lowest point of `geoms` (its sole) at `qpos0`."""
+    data = mujoco.MjData(ik.model)
+    mujoco.mj_kinematics(ik.model, data)
+    sole = min(_geom_points_z(ik.model, data, int(g))[0] for g in geoms)
+    return float(data.site(ik.sites[key]).xpos[2] - sole)
+
+
+_PIN_LIMITS = {
+    "pin_cost": ("> 0", lambda v: v > 0),
+    "source_contact_height_m": ("> 0", lambda v: v > 0),
+    "source_contact_speed_m_per_s": ("> 0", lambda v: v > 0),
+    "source_floor_quantile": ("in [0, 1]", lambda v: 0 <= v <= 1),
+    "source_contact_debounce_s": (">= 0", lambda v: v >= 0),
+    "swing_clearance_m": (">= 0", lambda v: v >= 0),
+}
+
+
+def check_pin_config(cfg: RetargetConfig) -> None:
+    """`MotionError` (one line) for a pinning setting that is not a finite number in its range."""
+    for name, (rule, ok) in _PIN_LIMITS.items():
+        value = getattr(cfg, name)
+        if (
+            not isinstance(value, int | float)
+            or isinstance(value, bool)
+            or not np.isfinite(value)
+            or not ok(value)
+        ):
+            raise MotionError(f"{name} must be a finite number {rule}, got {value!r}")
+
+
+def _pinned_feet(
+    human: HumanMotion, ik: _IkModel, keys: list[str], feet: list[np.ndarray], robot: RobotMotionSpec, cfg
+) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Source contacts (T,) per foot key point the IK tracks, and each foot site's floor height."""
+    if not cfg.pin_feet:
+        return {}, {}
+    table = HUMAN_CONTACT_POINTS.get(human.skeleton, {})
+    contacts, floor_z = {}, {}
+    for key in FOOT_KEYS:
+        if key not in keys:
+            continue
+        names = table.get(key, _human_table(human)[key].positions)
+        points = np.stack([human.positions[:, human.index(n)] for n in names], axis=1)
+        contacts[key] = source_contacts(points, human.fps, cfg)
+        body = ROBOT_KEY_POINTS[robot.name][key].body
+        floor_z[key] = _site_floor_height(ik, key, feet[list(robot.foot_bodies).index(body)])
+    return contacts, floor_z
+
+
+def _swing_frames(
+    contacts: dict[str, np.ndarray], spec: RobotMotionSpec, robot: str, frames: int
+) -> np.ndarray:
+    """(T, feet) bool, in `spec.foot_bodies` order: a foot the pinning watches is not pinned now."""
+    swing = np.zeros((frames, len(spec.foot_bodies)), dtype=bool)
+    for key, mask in contacts.items():
+        foot = list(spec.foot_bodies).index(ROBOT_KEY_POINTS[robot][key].body)
+        swing[:, foot] = ~mask
+    return swing
+
+
+def _floor_limits(mink: Any, model: mujoco.MjModel, feet: list[np.ndarray], cfg: RetargetConfig):
+    """mink limits that keep geoms above the floor plane: a list for the body's geoms (the feet
+    excepted; empty unless `floor_constraint` is "all"), and per foot a pair (stance, swing) whose
+    swing limit adds `swing_clearance_m` to the margin. Both empty for "none"."""
+    if cfg.floor_constraint == "none":
+        return [], []
+
+    def limit(geoms: np.ndarray, margin: float) -> Any:
+        return mink.CollisionAvoidanceLimit(
+            model,
+            [([int(g) for g in geoms], [FLOOR_GEOM])],
+            minimum_distance_from_collisions=margin,
+            collision_detection_distance=margin + cfg.floor_detection_m,
+        )
+
+    body = []
+    if cfg.floor_constraint == "all":
+        rest = np.setdiff1d(_robot_collision_geoms(model), np.concatenate(feet))
+        body = [limit(rest, cfg.floor_margin_m)] if rest.size else []
+    pairs = [
+        (limit(g, cfg.floor_margin_m), limit(g, cfg.floor_margin_m + cfg.swing_clearance_m)) for g in feet
+    ]
+    return body, pairs
+
+
 # --- the retargeter --------------------------------------------------------------------------------
 
 
@@ -601,25 +783,25 @@ def retarget_arrays(
     neutral = mink.PostureTask(model, cost=cfg.posture_cost)
     neutral.set_target(model.qpos0)
     previous = mink.PostureTask(model, cost=cfg.smoothness_cost)
-    limits = [
-        mink.ConfigurationLimit(model, gain=cfg.limit_gain, min_distance_from_limits=cfg.limit_margin_rad)
-    ]
+    joint_limits = mink.ConfigurationLimit(
+        model, gain=cfg.limit_gain, min_distance_from_limits=cfg.limit_margin_rad
+    )
+    check_pin_config(cfg)
     if cfg.floor_constraint not in ("all", "feet", "none"):
         raise MotionError(f"floor_constraint must be all, feet or none, got {cfg.floor_constraint!r}")
-    if cfg.floor_constraint != "none":
-        if cfg.floor_constraint == "all":
-            foot_geom_ids = [int(g) for g in _robot_collision_geoms(model)]
-        else:
-            foot_geom_ids = [int(g) for g in np.concatenate(feet)]
-        limits.append(
-            mink.CollisionAvoidanceLimit(
-                model,
-                [(foot_geom_ids, [FLOOR_GEOM])],
-                minimum_distance_from_collisions=cfg.floor_margin_m,
-                collision_detection_distance=cfg.floor_margin_m + cfg.floor_detection_m,
-            )
-        )
+    body_floor, feet_floor = _floor_limits(mink, model, feet, cfg)
     dt = 1.0 / human.fps
+    # Stance feet are pinned by raising their FrameTask's position cost towards a held target rather
+    # than by a hard equality: with joint limits and the floor as hard constraints, a hard pin out of
+    # reach (a long stride on the G1's shorter legs) would leave the QP infeasible; a costly soft pin
+    # degrades to the nearest reachable pose.
+    contacts, floor_z = _pinned_feet(human, ik, keys, feet, spec, cfg)
+    swing = _swing_frames(contacts, spec, robot, human.num_frames)
+
+    def limits_at(t: int) -> list:
+        """Joint limits, the floor, and each foot's floor limit: lifted by the clearance in swing."""
+        on_floor = [pair[1] if swing[t, i] else pair[0] for i, pair in enumerate(feet_floor)]
+        return [joint_limits, *body_floor, *on_floor]
 
     # first frame: qpos0, the root placed so that the pelvis key point sits on its target
     q = model.qpos0.copy()
@@ -634,10 +816,12 @@ def retarget_arrays(
     def set_targets(t: int) -> None:
         for k, key in enumerate(keys):
             tasks[key].set_target(
-                mink.SE3.from_rotation_and_translation(mink.SO3(target_rot[t, k]), target_pos[t, k])
+                mink.SE3.from_rotation_and_translation(mink.SO3(target_rot[t, k]), ik_pos[t, k])
             )
+        for key, mask in contacts.items():
+            tasks[key].set_position_cost(cfg.pin_cost if mask[t] else cfg.position_costs.get(key, 0.0))
 
-    def solve(task_list: list, iterations: int) -> int:
+    def solve(task_list: list, iterations: int, limits: list) -> int:
         for i in range(iterations):
             # The QP's unknown is the step dq; with dt = 1 the returned "velocity" is dq itself.
             # (A time step here would only rescale mink's CollisionAvoidanceLimit, whose bound on
@@ -655,10 +839,11 @@ def retarget_arrays(
     start = time.perf_counter()
     # frame 0 from qpos0, the first-frame-offset limbs by position only; their offsets follow
     late = [k for k in keys if k in cfg.first_frame_offset_keys and cfg.orientation_costs.get(k, 0.0) > 0]
+    ik_pos = pin_targets(target_pos, keys, contacts, floor_z)
     for key in late:
         tasks[key].set_orientation_cost(0.0)
     set_targets(0)
-    iters[0] = solve([*tasks.values(), neutral], cfg.first_frame_iterations)
+    iters[0] = solve([*tasks.values(), neutral], cfg.first_frame_iterations, limits_at(0))
     if late:
         robot_rest, human_rest = dict(ik.rest_quat), {}
         table = _human_table(human)
@@ -667,10 +852,11 @@ def retarget_arrays(
             human_rest[key] = human.rotations[0, human.index(table[key].frame)]
             tasks[key].set_orientation_cost(cfg.orientation_costs[key])
         target_pos, target_rot = human_targets(human, keys, scales, robot_rest, human_rest)
+        ik_pos = pin_targets(target_pos, keys, contacts, floor_z)
     for t in range(t_frames):
         set_targets(t)
         previous.set_target(conf.q)
-        iters[t] += solve([*tasks.values(), neutral, previous], cfg.iterations)
+        iters[t] += solve([*tasks.values(), neutral, previous], cfg.iterations, limits_at(t))
         qs[t] = conf.q
     ik_s = time.perf_counter() - start
 
@@ -689,6 +875,9 @@ def retarget_arrays(
     )
     stance = speed[np.arange(t_frames), geom_low.argmin(axis=1)] < cfg.stance_speed_m_per_s
     ground_offset = 0.0
+    # With pinning the stance feet already sit on z = 0 (their targets and the floor constraint),
+    # so this shift is ~0; the 0.02 s smoothing above moves a pinned foot by ~0.01 m/s (DeepMimic
+    # walk), far below what the checks count, so no re-pinning pass follows it.
     if cfg.ground:
         ground_offset = float(np.median(low[stance])) if stance.any() else float(low.min())
         root_pos[:, 2] -= ground_offset
@@ -711,6 +900,7 @@ def retarget_arrays(
             "robot_height_m": float(robot_h),
             "ground_offset_m": ground_offset,
             "max_lift_m": float(lift.max()),
+            "source_contact_share": {key: float(mask.mean()) for key, mask in contacts.items()},
         }
     )
     header = {
