@@ -73,15 +73,19 @@ def _run_eval(args: argparse.Namespace) -> None:
     if args.track:
         _eval_track(policy, out, args)
         return
+    motions = args.motion or []
     settings = EvalSettings(
         seed=args.seed,
         episodes=args.episodes,
         duration_s=args.duration,
         video=not args.no_video,
-        motion=args.motion,
+        motion=motions[0] if len(motions) == 1 and not _is_folder(motions[0]) else None,
         prompt=args.prompt,
         perturbation=perturbation,
     )
+    if motions and settings.motion is None:  # several clips, or a folder of them
+        _eval_clips(policy, out, motions, settings, args)
+        return
     report = evaluate(policy, out, _model_arg(args.model), settings)
     line = f"survival {report['survival_time_s']:.2f} s, falls {report['falls']}/{report['episodes']}, "
     if "prompt" in report:  # an FB policy
@@ -102,6 +106,24 @@ def _run_eval(args: argparse.Namespace) -> None:
     print(f"report: {out / 'report.json'}")
     print(f"rollout: {report['rollout_mcap']}")
     print(f"video: {report['video'] or report['video_note']}")
+
+
+def _is_folder(motion: str) -> bool:
+    from legged_rl.errors import UserError
+    from legged_rl.motion.data import resolve_motion_path
+
+    try:
+        return resolve_motion_path(motion).is_dir()
+    except UserError:  # a missing clip: the evaluation refuses it in one line
+        return False
+
+
+def _eval_clips(policy: Path, out: Path, motions: list[str], settings, args: argparse.Namespace) -> None:
+    from legged_rl.eval.motion_clips import clip_files, evaluate_clips, format_rows
+
+    summary = evaluate_clips(policy, clip_files(motions), out, _model_arg(args.model), settings)
+    print(format_rows(summary))
+    print(f"report: {out / 'report.json'}")
 
 
 def _prompt_line(report: dict) -> str:
@@ -323,7 +345,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kp-scale", type=float, help="factor on the contract's PD gains kp and kd")
     p.add_argument("--latency-steps", type=int, help="control steps the action reaches the actuators late")
     p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
-    p.add_argument("--motion", help="a tracker: track this clip instead of the one in the policy")
+    p.add_argument(
+        "--motion",
+        action="append",
+        help="a tracker: track this clip instead of the one in the policy; repeat it, or give a folder,"
+        " for one report row per clip and a summary",
+    )
     p.add_argument("--prompt", help="an FB policy: run it with this prompt of its contract (z fixed)")
     p.set_defaults(func=_cmd_eval)
 

@@ -415,6 +415,16 @@ class MotionConfig:
     """Half-width of uniform noise on the reference joint angles at a reset."""
     init_base_vel_noise: float = 0.1
     """Half-width of uniform noise on the reference base velocity at a reset (m/s, rad/s)."""
+    clips: list[str] = field(default_factory=list)
+    """A universal tracker's training library (`tracking_g1_universal`): clip paths or globs, relative
+    to the repository or the motion data folder (as `task.amp_clips`); `clip` is then only the
+    default clip its exported policy carries for `legged-rl eval` without `--motion`."""
+    validation_clips: list[str] = field(default_factory=list)
+    """Held-out clips (paths or globs) never trained on: removed from what `clips` matches; a clip
+    named in both lists is refused."""
+    window_offsets: list[int] = field(default_factory=lambda: [0, 1, 2, 5, 10, 25, 50])
+    """A universal tracker's reference window: the control steps ahead of the current frame it is
+    shown (`legged_rl/contract/motion_window.py:DEFAULT_OFFSETS` says why these)."""
 
 
 @dataclass

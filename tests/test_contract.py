@@ -268,7 +268,9 @@ def test_unknown_kind_is_refused_in_one_line(contract: Contract) -> None:
     meta = {**contract.to_metadata(), KEY_PREFIX + "command": json.dumps({"kind": "x", "params": {}})}
     with pytest.raises(ContractError) as err:
         Contract.from_metadata(meta)
-    assert str(err.value) == "command kind 'x' is unknown to this evaluator (known: motion, prompt, velocity)"
+    assert str(err.value) == (
+        "command kind 'x' is unknown to this evaluator (known: motion, motion_window, prompt, velocity)"
+    )
 
 
 # --- a new command kind is its schema, one schedule class and one scorer class --------------
@@ -327,7 +329,17 @@ def _hold_policy(contract: Contract, path: Path, params: dict) -> Path:
 def test_a_registered_kind_drives_and_scores_the_plain_evaluation(
     hold_kind, contract: Contract, tmp_path: Path
 ) -> None:
-    assert kinds.known_kinds() == contract_kinds.known_kinds() == ("hold", "motion", "prompt", "velocity")
+    assert (
+        kinds.known_kinds()
+        == contract_kinds.known_kinds()
+        == (
+            "hold",
+            "motion",
+            "motion_window",
+            "prompt",
+            "velocity",
+        )
+    )
     policy = _hold_policy(contract, tmp_path / "hold.onnx", {"command": [0.4, 0.0, 0.0]})
     settings = EvalSettings(seed=0, episodes=2, duration_s=1.0, video=False)
     report = evaluate(policy, tmp_path / "eval", settings=settings)

@@ -39,6 +39,9 @@ def _term_size(name: str, env: LeggedEnv) -> int:
         b = len(env.tracked_bodies)
         sizes |= {"motion_command": 2 * n, "motion_anchor_pos_b": 3, "motion_anchor_ori_b": 6}
         sizes |= {"robot_body_pos_b": 3 * b, "robot_body_ori_b": 6 * b}
+    if hasattr(env.commands, "offsets"):  # a universal tracker's reference window, K frames
+        k = len(env.commands.offsets)
+        sizes |= {"motion_window": k * (n + 12), "motion_window_anchor_pos_b": 3 * k}
     return sizes[name]
 
 
@@ -52,6 +55,8 @@ def _config_or_skip(task: str):
         cfg = small_config(f"task={task}", f"task.expert_clips=[{WALK}]", "task.heldout_clips=[]")
     clip = getattr(getattr(cfg.task, "motion", None), "clip", None)
     data = motion_data_dir()
+    if getattr(getattr(cfg.task, "motion", None), "clips", None) and data is None:
+        pytest.skip(f"{task} trains on a clip library from the motion data folder, which is absent")
     if clip is not None and not any((root / clip).exists() for root in (REPO_ROOT, data) if root is not None):
         pytest.skip(
             f"{task} tracks {clip}, in neither the repository nor the motion data folder"

@@ -63,7 +63,9 @@ def tracker(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_shared_term_is_covered_by_a_lockstep_test() -> None:
-    assert set(TERMS) <= set(TRACKER_TERMS) | VELOCITY_LOCKSTEP_TERMS
+    from test_motion_window import WINDOW_LOCKSTEP_TERMS
+
+    assert set(TERMS) <= set(TRACKER_TERMS) | VELOCITY_LOCKSTEP_TERMS | WINDOW_LOCKSTEP_TERMS
 
 
 @pytest.mark.slow

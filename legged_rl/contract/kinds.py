@@ -1,15 +1,17 @@
 """The command kinds a contract may name: each kind's `KindSchema` by its `command.kind`.
 
-The built-ins are velocity, motion and prompt; `legged_rl/eval/kinds.py:register_command_kind`
+The built-ins are velocity, motion, motion_window and prompt; `legged_rl/eval/kinds.py:register_command_kind`
 adds a new kind's schema here together with its schedule and scorer.
 """
 
 from __future__ import annotations
 
-from legged_rl.contract import motion, prompt, velocity
+from legged_rl.contract import motion, motion_window, prompt, velocity
 from legged_rl.contract.rules import ContractError, KindSchema
 
-_SCHEMAS: dict[str, KindSchema] = {s.name: s for s in (velocity.SCHEMA, motion.SCHEMA, prompt.SCHEMA)}
+_SCHEMAS: dict[str, KindSchema] = {
+    s.name: s for s in (velocity.SCHEMA, motion.SCHEMA, motion_window.SCHEMA, prompt.SCHEMA)
+}
 
 
 def register_kind_schema(schema: KindSchema) -> None:

@@ -20,11 +20,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from legged_rl.contract import motion as motion_contract
+from legged_rl.contract import motion_window as motion_window_contract
 from legged_rl.contract import prompt as prompt_contract
 from legged_rl.contract import velocity as velocity_contract
 from legged_rl.contract.kinds import register_kind_schema
 from legged_rl.contract.rules import ContractError, KindSchema
 from legged_rl.eval.motion import MotionSchedule, MotionScorer
+from legged_rl.eval.motion_window import MotionWindowSchedule, MotionWindowScorer
 from legged_rl.eval.prompt import PromptSchedule, PromptScorer
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
@@ -82,4 +84,5 @@ def require_kind(contract_kind: str, expected: str, protocol: str) -> None:
 
 register_command_kind(velocity_contract.SCHEMA, schedule=VelocitySchedule, scorer=VelocityScorer)
 register_command_kind(motion_contract.SCHEMA, schedule=MotionSchedule, scorer=MotionScorer)
+register_command_kind(motion_window_contract.SCHEMA, schedule=MotionWindowSchedule, scorer=MotionWindowScorer)
 register_command_kind(prompt_contract.SCHEMA, schedule=PromptSchedule, scorer=PromptScorer)

@@ -41,6 +41,55 @@ def first_motion_frame(params: dict) -> MotionFrame:
 
 
 @dataclass
+class WindowFrame(MotionFrame):
+    """A `motion_window` tracker's reference: the current frame (what the scorer and the `motion`
+    terms read) plus the K window frames the window terms read, each (K, ...) in the world frame."""
+
+    window_joint_pos: np.ndarray = None
+    window_anchor_pos_w: np.ndarray = None
+    window_anchor_quat_w: np.ndarray = None
+    window_root_quat_w: np.ndarray = None
+    window_root_lin_vel_w: np.ndarray = None
+    window_root_ang_vel_w: np.ndarray = None
+
+
+def window_frame(
+    reference: dict, now: int, frames: np.ndarray, robot_anchor_pos: np.ndarray, robot_anchor_quat: np.ndarray
+) -> WindowFrame:
+    """The reference at frame `now` with the window of frames `frames` (K,) (indices, already held at
+    the clip's last frame), and the robot's anchor pose; `reference` holds (T, ...) arrays by the
+    names of `legged_rl/contract/motion.py:REFERENCE_FIELDS`."""
+    return WindowFrame(
+        reference["joint_pos"][now],
+        reference["joint_vel"][now],
+        reference["body_pos"][now, 0],
+        reference["body_quat"][now, 0],
+        robot_anchor_pos,
+        robot_anchor_quat,
+        window_joint_pos=reference["joint_pos"][frames],
+        window_anchor_pos_w=reference["body_pos"][frames, 0],
+        window_anchor_quat_w=reference["body_quat"][frames, 0],
+        window_root_quat_w=reference["root_quat"][frames],
+        window_root_lin_vel_w=reference["root_lin_vel"][frames],
+        window_root_ang_vel_w=reference["root_ang_vel"][frames],
+    )
+
+
+def first_command_frame(kind: str, params: dict) -> MotionFrame | None:
+    """What a robot of command kind `kind` starts with as its `motion` (the reference's first frame,
+    the robot's anchor on it), and what the contract's term sizes are checked with; None for a
+    kind without a reference."""
+    if kind == "motion":
+        return first_motion_frame(params)
+    if kind == "motion_window":
+        reference = {k: np.asarray(v, dtype=np.float64) for k, v in params["reference"].items()}
+        frames = np.minimum(np.asarray(params["window"]["offsets"]), len(reference["root_pos"]) - 1)
+        anchor_pos, anchor_quat = reference["body_pos"][0, 0], reference["body_quat"][0, 0]
+        return window_frame(reference, 0, frames, anchor_pos, anchor_quat)
+    return None
+
+
+@dataclass
 class RobotState:
     """One robot's state as the shared terms read it (see `legged_rl.terms.observations`): root
     pose/velocity, mapped joints, the command or motion reference, last action, episode time."""

@@ -74,7 +74,7 @@ class Robot:
         self.action_scale = np.array(c.action_scale)
         self.command = np.zeros(kind_schema(c.command_kind).command_size)
         """The command the policy is given now (a schedule sets it each control step)."""
-        self.motion = eval_obs.first_motion_frame(c.command_params) if c.command_kind == "motion" else None
+        self.motion = eval_obs.first_command_frame(c.command_kind, c.command_params)
         """A tracker's reference at this step (the motion schedule sets it): see `eval/motion.py`."""
         self.last_action = np.zeros(c.num_actions)
         """The policy's own previous output (what the `last_action` term reads, latency or not)."""

@@ -24,6 +24,7 @@ from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
+from legged_rl.eval.motion_window import window_params_with_clip
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.eval.policy import Policy, load_policy
 from legged_rl.eval.prompt import GOAL_THRESHOLD, prompt_params, prompt_z
@@ -34,6 +35,10 @@ from legged_rl.eval.video import video_partial
 from legged_rl.logging.mcap_log import McapLog
 from legged_rl.sim.model import PACKAGE_SCHEME, REPO_ROOT, ModelError
 from legged_rl.terrain import TerrainGrid
+
+TRACKER_KINDS = ("motion", "motion_window")
+"""The command kinds that track a reference clip: they run on the robot's sim2sim target and take
+`--motion CLIP`."""
 
 
 class Sim2Sim:
@@ -217,16 +222,17 @@ def evaluate(
     check_out_dir(out_dir)
     if model_path is None:
         contract = load_policy(Path(policy_path))[1]
-        if contract.command_kind == "motion" and contract.target_model:
+        if contract.command_kind in TRACKER_KINDS and contract.target_model:
             model_path = contract_model(contract.target_model)
     sim = Sim2Sim(policy_path, model_path, perturbation=settings.perturbation)
     c = sim.contract
     kind = command_kind(c.command_kind)
     params = {**c.command_params, **(settings.command_ranges or {})}
     if settings.motion is not None:
-        if c.command_kind != "motion":
+        if c.command_kind not in TRACKER_KINDS:
             raise ContractError(f"--motion needs a tracker; this policy's command kind is '{c.command_kind}'")
-        params = params_with_clip(params, settings.motion, c.joint_names)
+        with_clip = window_params_with_clip if c.command_kind == "motion_window" else params_with_clip
+        params = with_clip(params, settings.motion, c.joint_names)
     if c.command_kind == "prompt" or settings.prompt is not None:
         params = prompt_params(c, policy_path, settings.prompt, settings.goal_threshold)
         sim.policy.z = prompt_z(params)

@@ -133,3 +133,40 @@ def motion_anchor_ori_b(s):
     m = s.motion
     relative = quat_multiply(quat_conjugate(m.robot_anchor_quat_w), m.ref_anchor_quat_w)
     return rotation_matrix_first_two_columns(relative)
+
+
+# ----- the reference window (the `motion_window` kind: legged_rl/contract/motion_window.py) -----
+# The command state holds the window's K frames (..., K, ...): window_joint_pos (..., K, J),
+# window_anchor_pos_w (..., K, 3), window_anchor_quat_w, window_root_quat_w (..., K, 4),
+# window_root_lin_vel_w, window_root_ang_vel_w (..., K, 3), world frame; and the robot's anchor now.
+
+
+def _frames_flat(frames):
+    """(..., K, F) -> (..., K * F), frame by frame (all of frame 0's numbers first)."""
+    xp = array_namespace(frames)
+    return xp.reshape(frames, (*frames.shape[:-2], frames.shape[-2] * frames.shape[-1]))
+
+
+@observation_term("command", command="motion_window")
+def motion_window(s):
+    """The next K reference frames relative to the robot: per frame the joint positions, the anchor's
+    orientation in the robot anchor's frame (6-D) and the root's velocities in its own frame."""
+    m = s.motion
+    xp = array_namespace(m.window_joint_pos)
+    robot_quat = m.robot_anchor_quat_w[..., None, :]  # one robot anchor for all K frames
+    relative = quat_multiply(quat_conjugate(robot_quat), m.window_anchor_quat_w)
+    lin_vel = rotate_inverse(m.window_root_quat_w, m.window_root_lin_vel_w)
+    ang_vel = rotate_inverse(m.window_root_quat_w, m.window_root_ang_vel_w)
+    frames = xp.concat(
+        [m.window_joint_pos, rotation_matrix_first_two_columns(relative), lin_vel, ang_vel], axis=-1
+    )
+    return _frames_flat(frames)
+
+
+@observation_term("command", command="motion_window")
+def motion_window_anchor_pos_b(s):
+    """Each window frame's reference anchor position relative to the robot's anchor, in the robot
+    anchor's frame (needs a global position estimate: a critic term)."""
+    m = s.motion
+    offset = m.window_anchor_pos_w - m.robot_anchor_pos_w[..., None, :]
+    return _frames_flat(rotate_inverse(m.robot_anchor_quat_w[..., None, :], offset))

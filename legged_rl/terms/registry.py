@@ -16,9 +16,10 @@ A parameter's value comes from the config's `params`, else from the task config 
 names in `knobs` (where the task's schema has that field: `tracking_sigma`, `soft_joint_limit`, ...),
 else from the function's default. A term with state (a per-env buffer) is a class instead: built
 once per env as `cls(env, **params)`, called `term(env)` each step, `term.reset(ids)` with the envs.
-`command` names the command kind a term reads ("velocity", "motion"): a task with another command
-is refused when its env is built. Any registered term is usable by any task through its config
-line; the modules that register terms are all imported by the `tasks` package.
+`command` names the command kind a term reads ("velocity", "motion"; a tuple where several kinds
+give the same state): a task with another command is refused when its env is built. Any registered
+term is usable by any task through its config line; the modules that register terms are all
+imported by the `tasks` package.
 
 This module knows nothing of the env (the terms layer sits below it): terms are typed `Env` (Any).
 """
@@ -52,8 +53,15 @@ class Term:
     """Each parameter's default (`inspect.Parameter.empty` where the config must give it)."""
     knobs: dict[str, str] = field(default_factory=dict)
     """Parameter -> task config field whose value is its default where the task's schema has it."""
-    command: str | None = None
-    """The command kind the term reads, or None for any."""
+    command: str | tuple[str, ...] | None = None
+    """The command kind the term reads (or the kinds, where several give the same state), or None
+    for any."""
+
+    def reads(self, kind: str | None) -> bool:
+        """Whether a task whose command is `kind` gives this term what it reads."""
+        if self.command is None:
+            return True
+        return kind in ((self.command,) if isinstance(self.command, str) else self.command)
 
     @property
     def stateful(self) -> bool:
@@ -107,7 +115,7 @@ class TermRegistry:
         make: Callable | None = None,
         *,
         name: str | None = None,
-        command: str | None = None,
+        command: str | tuple[str, ...] | None = None,
         knobs: Mapping[str, str] | None = None,
     ) -> Any:
         """Register the decorated function or class under `name` (default: its own name); bare
@@ -154,9 +162,10 @@ class TermRegistry:
         bound = {}
         for name, params in chosen.items():
             term, where = self.terms[used[name]], f"{self.config_key}.{name}"
-            if term.command is not None and term.command != kind:
+            if not term.reads(kind):
+                kinds = term.command if isinstance(term.command, str) else " or ".join(term.command)
                 raise UserError(
-                    f"{where}: {self.kind} term '{name}' reads a {term.command} command;"
+                    f"{where}: {self.kind} term '{name}' reads a {kinds} command;"
                     f" this task's command is {kind}"
                 )
             bound[name] = term.bind(env, params, where)

@@ -182,3 +182,48 @@ class AdaptiveStartSampler:
                     f"sampler state '{key}' has {value.numel()} entries, expected {self.num_bins}"
                 )
             setattr(self, key, value.clone())
+
+
+class LibraryStartSampler(AdaptiveStartSampler):
+    """`AdaptiveStartSampler` over a library of clips: each clip gets its own bins of about `bin_s`
+    seconds, laid end to end in one distribution, so a start (clip and phase together) is drawn by
+    how often episodes fail there (BeyondMimic's adaptive sampling, across clips). With nothing
+    failing, starts are uniform in time over the whole library: a clip is drawn by its length.
+
+    The forward smoothing kernel stays inside each clip (a failure at a clip's start does not make
+    the previous clip's end look hard); "start" mode draws the clip uniformly, from its first frame.
+    Bins are numbered clip by clip; `update` takes these global bin numbers.
+    """
+
+    def __init__(self, spans_s: list[float], bin_s: float = 1.0, **kwargs: Any) -> None:
+        if not spans_s:
+            raise ValueError("a library sampler needs at least one clip")
+        self.clip_bins = torch.tensor([self.bins_for_duration(s, bin_s) for s in spans_s])
+        """(C,) bins of each clip."""
+        super().__init__(int(self.clip_bins.sum()), **kwargs)
+        self.spans_s = torch.tensor(spans_s, dtype=torch.float64)
+        """(C,) the span each clip's starts may lie in, seconds."""
+        self.first_bin = torch.cumsum(self.clip_bins, 0) - self.clip_bins
+        """(C,) each clip's first global bin."""
+        self.bin_clip = torch.repeat_interleave(torch.arange(len(spans_s)), self.clip_bins)
+        """(S,) the clip each global bin belongs to."""
+
+    def smoothed_failure_rate(self) -> torch.Tensor:
+        k = self.kernel.numel()
+        parts = []
+        for first, count in zip(self.first_bin.tolist(), self.clip_bins.tolist(), strict=True):
+            rate = self.failure_rate[first : first + count]
+            padded = torch.cat([rate, rate[-1:].expand(k - 1)])
+            parts.append(padded.unfold(0, k, 1) @ self.kernel)
+        return torch.cat(parts)
+
+    def sample_starts(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """n starts: (clip (n,) int64, time in that clip (n,) float64 s, global bin (n,) int64)."""
+        if self.mode == "start":
+            clips = torch.randint(len(self.spans_s), (n,), generator=self.generator)
+            return clips, torch.zeros(n, dtype=torch.float64), self.first_bin[clips]
+        bins = self.sample(n)
+        clips = self.bin_clip[bins]
+        width = self.spans_s[clips] / self.clip_bins[clips].double()
+        offset = torch.rand(n, dtype=torch.float64, generator=self.generator)
+        return clips, ((bins - self.first_bin[clips]).double() + offset) * width, bins

@@ -14,26 +14,27 @@ import torch
 
 from legged_rl.terms.registry import termination_term
 from tasks.tracking import mdp
+from tasks.tracking.rewards import MOTION_KINDS
 
 if TYPE_CHECKING:
     from tasks.tracking.tracking import TrackingTask
 
 
-@termination_term(command="motion")
+@termination_term(command=MOTION_KINDS)
 def anchor_height_error(env: TrackingTask) -> torch.Tensor:
     # The anchor's height is off the reference's.
     ref = env.commands.ref_anchor_pos_w
     return mdp.anchor_height_deviates(ref, env.body_pos_w[:, 0], env.task_cfg.anchor_height_limit_m)
 
 
-@termination_term(command="motion")
+@termination_term(command=MOTION_KINDS)
 def anchor_ori_error(env: TrackingTask) -> torch.Tensor:
     # The anchor is tilted unlike the reference's (projected gravity's z differs).
     ref = env.commands.ref_anchor_quat_w
     return mdp.anchor_ori_deviates(ref, env.body_quat_w[:, 0], env.task_cfg.anchor_gravity_limit)
 
 
-@termination_term(command="motion")
+@termination_term(command=MOTION_KINDS)
 def end_effector_height_error(env: TrackingTask) -> torch.Tensor:
     # Any end effector's height is off the reference's (never, with no end effectors).
     ee = env.end_effector_idx

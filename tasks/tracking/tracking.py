@@ -175,12 +175,19 @@ class MotionCommand(CommandTerm):
         ended = ids[self.started[ids]]
         if len(ended) > 0:  # the episodes that ended here tell the sampler where the policy fails
             self.sampler.update(self.start_bin[ended], self.env.terminations[ended])
-        n, g, cfg = len(ids), self.env.generator, self.cfg
+        n, cfg = len(ids), self.cfg
         times = self.sampler.sample_times(n, self.span_s)
         frames = torch.clamp(torch.round(times / self.env.control_dt_s).long(), 0, self.num_frames - 2)
         self.frame[ids] = frames
         self.start_bin[ids] = torch.clamp((times / cfg.bin_s).long(), max=self.sampler.num_bins - 1)
-        env = self.env
+        return self.noisy_reference_state(ids, frames)
+
+    def noisy_reference_state(
+        self, ids: torch.Tensor, frames: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(qpos, qvel) of envs `ids` on reference `frames`, with the config's joint and base-velocity
+        noise."""
+        env, cfg, g, n = self.env, self.cfg, self.env.generator, len(ids)
         qpos, qvel = reference_state(env, env.default_reset_state(ids)[0], self, frames)
         qpos[:, env.qpos_idx] += (
             torch.rand(n, env.num_actions, generator=g, dtype=torch.float64) * 2 - 1
