@@ -315,7 +315,8 @@ def side_frame(runs: dict[str, dict], reference: dict, out: Path) -> Path:
                 camera.azimuth = np.degrees(heading) + 90.0  # from the robot's left
                 renderer.update_scene(data, camera=camera)
                 picture = np.array(renderer.render())
-                hud.draw_text(picture, f"{name} t+{(step - steps[0]) * dt:.2f}s", 8, 8)
+                label = name.replace("_", " ")  # the HUD font has no underscore
+                hud.draw_text(picture, f"{label} t+{(step - steps[0]) * dt:.2f}s", 8, 8)
                 pictures.append(picture)
             picture_rows.append(np.concatenate(pictures, axis=1))
     finally:
