@@ -32,11 +32,17 @@ def contracts() -> dict[str, Contract]:
     return {kind: load_policy(path)[1] for kind, path in POLICIES.items()}
 
 
+UNSHIPPED_KINDS = ("motion_window",)
+"""Built-in kinds with no shipped policy yet (the universal tracker: tests/test_motion_window.py)."""
+
+
 def test_every_kind_is_one_schema_in_both_registries(contracts) -> None:
-    assert kinds.known_kinds() == contract_kinds.known_kinds() == tuple(sorted(POLICIES))
-    for name in POLICIES:
+    built_in = tuple(sorted([*POLICIES, *UNSHIPPED_KINDS]))
+    assert kinds.known_kinds() == contract_kinds.known_kinds() == built_in
+    for name in built_in:
         kind = kinds.command_kind(name)
         assert kind.name == name and kind.schema is contract_kinds.kind_schema(name)
+    for name in POLICIES:
         assert contracts[name].command_kind == name
 
 

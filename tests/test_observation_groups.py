@@ -300,10 +300,13 @@ def stepped_env():
     return env
 
 
-@pytest.mark.parametrize("name", sorted(n for n, t in TERMS.items() if t.command != "motion"))
+@pytest.mark.parametrize(
+    "name", sorted(n for n, t in TERMS.items() if t.command not in ("motion", "motion_window"))
+)
 def test_every_deployable_term_gives_torch_and_numpy_the_same_numbers(stepped_env, name: str) -> None:
     # Every registered term is in here by itself: a new one that reads state the numpy side cannot
-    # give fails. (Motion terms: tests/test_tracking_eval.py's lockstep runs them on a tracker.)
+    # give fails. (Motion terms: tests/test_tracking_eval.py's lockstep runs them on a tracker; the
+    # window terms: tests/test_motion_window.py's lockstep.)
     torch_value = TERMS[name](stepped_env).numpy()
     numpy_value = TERMS[name](NumpyMirror(stepped_env))
     assert isinstance(numpy_value, np.ndarray) and numpy_value.shape == torch_value.shape
