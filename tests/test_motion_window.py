@@ -22,7 +22,8 @@ from legged_rl.contract.rules import ContractError
 from legged_rl.contract.schema import Contract
 from legged_rl.errors import UserError
 from legged_rl.eval.kinds import command_kind
-from legged_rl.eval.motion_window import MotionWindowSchedule, window_params_with_clip
+from legged_rl.eval.motion import params_with_clip
+from legged_rl.eval.motion_window import MotionWindowSchedule
 from legged_rl.eval.sim2sim import Sim2Sim
 from legged_rl.export.onnx_export import build_contract, export_run
 from legged_rl.logging.mcap_log import read_scalars
@@ -210,7 +211,7 @@ def test_window_observation_matches_the_evaluator_built_from_the_clip_file(
     # Everything the policy reads, the critic's window terms too, in one evaluator frame.
     m = env.commands
     clip = int(m.clip_id[0])
-    params = window_params_with_clip(c.command_params, clips[clip], c.joint_names)
+    params = params_with_clip(c.command_params, clips[clip], c.joint_names)
     schedule = command_kind("motion_window").schedule(params, c.control_dt_s, np.random.default_rng(0))
     assert isinstance(schedule, MotionWindowSchedule)
     mujoco.mj_setState(sim.model, sim.data, env.backend.state[0], INTEGRATION)
@@ -244,7 +245,7 @@ def window_at(policy: Path, clip: Path | str, frame: int) -> np.ndarray:
     """The `motion_window` command built by the evaluator from `clip` at `frame`, robot on frame 0."""
     sim = Sim2Sim(policy)
     c = sim.contract
-    params = window_params_with_clip(c.command_params, clip, c.joint_names)
+    params = params_with_clip(c.command_params, clip, c.joint_names)
     schedule = MotionWindowSchedule(params, c.control_dt_s, np.random.default_rng(0))
     sim.robot.reset()
     schedule.reset(sim.robot, 0)

@@ -43,11 +43,17 @@ if TYPE_CHECKING:
 
 def params_with_clip(params: dict, clip_path: str | Path, joint_names: list[str]) -> dict:
     """`params` with the reference replaced by another clip's (`eval --motion CLIP`), resampled to
-    the policy's rate; its tracked bodies and limits stay the policy's."""
+    the policy's rate; its tracked bodies, limits (and a `motion_window` policy's window) stay the
+    policy's. A clip too short to track is refused in one line."""
     from legged_rl.motion.cli import load_robot_clip
     from legged_rl.motion.lookup import resample
 
     clip = resample(load_robot_clip(clip_path)[0], params["fps"])
+    if clip.num_frames < 2:  # both tracker kinds step from one frame to the next
+        raise ContractError(
+            f"motion {clip_path} is {clip.num_frames} control step(s) long at {params['fps']:g} fps;"
+            " a tracker needs 2"
+        )
     missing = sorted(set(joint_names) - set(clip.joint_names))
     absent = sorted(set(params["body_names"]) - set(clip.body_names))
     if missing or absent:

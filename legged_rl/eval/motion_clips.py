@@ -19,7 +19,6 @@ import numpy as np
 from legged_rl.contract.rules import ContractError
 from legged_rl.errors import UserError
 from legged_rl.eval.motion import params_with_clip
-from legged_rl.eval.motion_window import window_params_with_clip
 from legged_rl.eval.policy import load_policy
 from legged_rl.eval.sim2sim import (
     TRACKER_KINDS,
@@ -61,9 +60,8 @@ def check_clips(policy_path: Path, clips: list[Path]) -> None:
         raise ContractError(
             f"--motion needs a tracker; this policy's command kind is '{contract.command_kind}'"
         )
-    with_clip = window_params_with_clip if contract.command_kind == "motion_window" else params_with_clip
     for clip in clips:
-        with_clip(contract.command_params, clip, contract.joint_names)
+        params_with_clip(contract.command_params, clip, contract.joint_names)
 
 
 def evaluate_clips(

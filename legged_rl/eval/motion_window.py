@@ -11,30 +11,16 @@ numpy only.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from legged_rl.contract.motion import REFERENCE_FIELDS
-from legged_rl.contract.rules import ContractError
-from legged_rl.eval.motion import MotionSchedule, MotionScorer, params_with_clip
+from legged_rl.eval.motion import MotionSchedule, MotionScorer
 from legged_rl.eval.observations import WindowFrame, window_frame
 
 if TYPE_CHECKING:
     from legged_rl.eval.robot import Robot
-
-
-def window_params_with_clip(params: dict, clip_path: str | Path, joint_names: list[str]) -> dict:
-    """`params` with the reference replaced by the clip at `clip_path` on the policy's rate (its
-    window, bodies and limits stay the policy's); a clip too short to track is refused in one line."""
-    new = params_with_clip(params, clip_path, joint_names)
-    frames = len(new["reference"]["root_pos"])
-    if frames < 2:
-        raise ContractError(
-            f"motion {clip_path} is {frames} control step(s) long at {params['fps']:g} fps; a tracker needs 2"
-        )
-    return new
 
 
 class MotionWindowSchedule(MotionSchedule):

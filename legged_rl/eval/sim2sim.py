@@ -24,7 +24,6 @@ from legged_rl.errors import UserError
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule, params_with_clip
-from legged_rl.eval.motion_window import window_params_with_clip
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.eval.policy import Policy, load_policy
 from legged_rl.eval.prompt import GOAL_THRESHOLD, prompt_params, prompt_z
@@ -231,8 +230,7 @@ def evaluate(
     if settings.motion is not None:
         if c.command_kind not in TRACKER_KINDS:
             raise ContractError(f"--motion needs a tracker; this policy's command kind is '{c.command_kind}'")
-        with_clip = window_params_with_clip if c.command_kind == "motion_window" else params_with_clip
-        params = with_clip(params, settings.motion, c.joint_names)
+        params = params_with_clip(params, settings.motion, c.joint_names)
     if c.command_kind == "prompt" or settings.prompt is not None:
         params = prompt_params(c, policy_path, settings.prompt, settings.goal_threshold)
         sim.policy.z = prompt_z(params)
