@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from legged_rl.config import REPO_ROOT, MotionConfig, TrainConfig
+from legged_rl.contract.motion import REFERENCE_FIELDS
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError
@@ -215,18 +216,13 @@ class MotionCommand(CommandTerm):
                 "clip": {
                     k: self.clip.header.get(k, "") for k in ("source", "licence", "attribution", "made_by")
                 },
-                "reference": {
-                    "root_pos": self.root_pos.tolist(),
-                    "root_quat": self.root_quat.tolist(),
-                    "root_lin_vel": self.root_lin_vel.tolist(),
-                    "root_ang_vel": self.root_ang_vel.tolist(),
-                    "joint_pos": self.joint_pos.tolist(),
-                    "joint_vel": self.joint_vel.tolist(),
-                    "body_pos": self.body_pos.tolist(),
-                    "body_quat": self.body_quat.tolist(),
-                },
+                "reference": {k: v.tolist() for k, v in self.embedded_reference().items()},
             },
         }
+
+    def embedded_reference(self) -> dict:
+        """The arrays (T, ...) the exported contract carries, by `REFERENCE_FIELDS` name: the clip."""
+        return {name: getattr(self, name) for name in REFERENCE_FIELDS}
 
     def state_dict(self) -> dict:
         return {"sampler": self.sampler.state_dict()}

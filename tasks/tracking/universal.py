@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from legged_rl.config import MotionConfig
+from legged_rl.contract.motion import REFERENCE_FIELDS
 from legged_rl.contract.motion_window import KIND, validate_offsets, window_block
 from legged_rl.contract.rules import ContractError
 from legged_rl.errors import UserError
@@ -185,37 +186,16 @@ class MotionLibraryCommand(MotionCommand):
         self.start_bin[ids] = bins
         return self.noisy_reference_state(ids, self.frame[ids])
 
+    def embedded_reference(self) -> dict:
+        """The default clip's arrays: what `legged-rl eval POLICY` plays without `--motion`."""
+        return {name: self.default_reference[name] for name in REFERENCE_FIELDS}
+
     def contract(self) -> dict:
-        """The window's layout, the default clip, the tracked bodies and training's failure limits."""
-        env, ref = self.env, self.default_reference
-        return {
-            "kind": self.kind,
-            "params": {
-                "fps": 1.0 / env.control_dt_s,
-                "anchor_body": env.tracked_bodies[0],
-                "body_names": list(env.tracked_bodies),
-                "end_effector_bodies": list(self.cfg.end_effector_bodies),
-                "anchor_height_limit_m": env.task_cfg.anchor_height_limit_m,
-                "anchor_gravity_limit": env.task_cfg.anchor_gravity_limit,
-                "end_effector_height_limit_m": env.task_cfg.end_effector_height_limit_m,
-                "clip": {
-                    k: self.clip.header.get(k, "") for k in ("source", "licence", "attribution", "made_by")
-                },
-                "reference": {
-                    k: ref[k].tolist()
-                    for k in (
-                        "root_pos",
-                        "root_quat",
-                        "root_lin_vel",
-                        "root_ang_vel",
-                        "joint_pos",
-                        "joint_vel",
-                    )
-                    + ("body_pos", "body_quat")
-                },
-                "window": window_block(self.offsets.tolist()),
-            },
-        }
+        """The single-clip tracker's block (the default clip, the tracked bodies, training's failure
+        limits) and the window's layout."""
+        block = super().contract()
+        block["params"]["window"] = window_block(self.offsets.tolist())
+        return block
 
     def state_dict(self) -> dict:
         return {"sampler": self.sampler.state_dict(), "clips": [str(p) for p in self.clip_paths]}
