@@ -186,6 +186,17 @@ register(
     )
 )
 
+register(
+    Algorithm(
+        name="ppo_bc",
+        schema="legged_rl.algos.ppo_bc:PPOBCAlgoConfig",
+        build_runner="legged_rl.train:FINETUNE_TRAINER",
+        checkpoint_keys=(*_ACTOR_CRITIC_CHECKPOINT, "teacher_state_dict", "bc_updates"),
+        export=PolicyExport(role="actor", model_config="legged_rl.train:mlp_actor_config"),
+        prepare="legged_rl.train:prepare_distillation",
+    )
+)
+
 # ----- AMP (legged_rl.algos.amp): PPO with a discriminator's style reward -----
 register(
     Algorithm(

@@ -17,6 +17,7 @@ import torch
 import yaml
 from omegaconf import OmegaConf
 from rsl_rl.runners import DistillationRunner, OnPolicyRunner
+from rsl_rl.utils import resolve_class
 from rsl_rl.utils.logger import Logger
 
 from legged_rl import algorithms, distributed, registry
@@ -145,7 +146,7 @@ def amp_config(cfg: TrainConfig) -> dict:
 def teacher_config(cfg: TrainConfig) -> TrainConfig:
     """A distillation run's teacher: the config of its `teacher_run`, a one-frame PPO run."""
     if not cfg.teacher_run:
-        raise UserError("algo=distillation needs teacher_run=<the teacher's run folder>")
+        raise UserError(f"algo={cfg.algo.name} needs teacher_run=<the teacher's run folder>")
     teacher = load_run_config(Path(cfg.teacher_run))
     if teacher.algo.name != "ppo" or teacher.task.history_length_of("policy") != 1:
         raise UserError(f"teacher run {cfg.teacher_run} is not a one-frame PPO run (a teacher task)")
@@ -180,6 +181,23 @@ def distillation_config(cfg: TrainConfig, teacher: TrainConfig | None = None) ->
         "student": mlp_actor_config(cfg),
         "teacher": actor_config(teacher),  # the teacher labels with its mean action
     }
+
+
+def ppo_bc_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
+    """PPO fine-tuning a distilled student next to its teacher (legged_rl.algos.ppo_bc): PPO's
+    train_cfg, the BC term's schedule, and the teacher network's shape (from cfg.teacher_run)."""
+    a = cfg.algo
+    if teacher is None:
+        teacher = teacher_config(cfg)
+    bc = {
+        "class_name": "legged_rl.algos.ppo_bc:BCPPO",
+        "bc_weight": a.bc_weight,
+        "bc_anneal_iterations": a.bc_anneal_iterations,
+    }
+    train_cfg = ppo_config(cfg, algorithm=bc)
+    train_cfg["obs_groups"]["teacher"] = ["teacher"]
+    train_cfg["teacher"] = actor_config(teacher)
+    return train_cfg
 
 
 def rsl_rl_config(cfg: TrainConfig, teacher: TrainConfig | None = None) -> dict:
@@ -363,6 +381,52 @@ class AMPRunner(Runner):
         )
 
 
+class FinetuneRunner(Runner):
+    """PPO fine-tuning a distilled student (algo=ppo_bc): the actor starts as the student of
+    `init_from` (a distillation run), and the frozen teacher of `teacher_run` labels the states of
+    every rollout for the annealed behaviour-cloning term. The critic starts fresh."""
+
+    def __init__(self, env: LeggedEnv, train_cfg: dict, log_dir: str, progress: bool = True) -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, progress=progress)
+        teacher_class, teacher_kwargs = resolve_class(self.cfg["teacher"])
+        groups = {"teacher": self.cfg["obs_groups"]["teacher"]}
+        teacher = teacher_class(env.get_observations(), groups, "teacher", env.num_actions, **teacher_kwargs)
+        self.alg.attach_teacher(teacher)
+        self.logger.scalar_sources.append(
+            lambda: {f"BC/{key}": value for key, value in self.alg.statistics.items()}
+        )
+
+    def start(self, cfg: TrainConfig) -> None:
+        if not cfg.init_from:
+            raise UserError("algo=ppo_bc fine-tunes a student: give init_from=<its distillation run>")
+        self.init_weights(Path(cfg.init_from))
+        self.init_noise(cfg.algo.init_noise_std)
+        path = latest_checkpoint(Path(cfg.teacher_run))
+        try:
+            self.alg.teacher.load_state_dict(load_checkpoint(path)["actor_state_dict"], strict=True)
+        except Exception as err:
+            raise UserError(f"teacher checkpoint {path} does not fit this run: {one_line(err)}") from err
+
+    def init_weights(self, source: Path) -> None:
+        """The actor from a distillation run's student (or a PPO run's actor), normaliser included."""
+        path = latest_checkpoint(source) if source.is_dir() else source
+        if not path.is_file():
+            raise UserError(f"init_from={source}: no such run folder or checkpoint")
+        loaded = load_checkpoint(path)
+        state = loaded.get("student_state_dict", loaded.get("actor_state_dict"))
+        try:
+            if state is None:
+                raise ValueError("neither a distillation nor a PPO checkpoint (no student or actor)")
+            self.alg.actor.load_state_dict(state, strict=True)
+        except Exception as err:
+            raise UserError(f"init_from checkpoint {path} does not fit this run: {one_line(err)}") from err
+
+    def init_noise(self, std: float) -> None:
+        """The fine-tune's own exploration: DAgger's student kept the small noise it collected with."""
+        with torch.no_grad():
+            self.alg.actor.distribution.std_param.fill_(std)
+
+
 @dataclasses.dataclass(frozen=True)
 class RslRlTrainer:
     """An rsl-rl-lib algorithm's `build_runner`: its train_cfg and the runner class that runs it."""
@@ -383,6 +447,7 @@ PPO_TRAINER = RslRlTrainer(ppo_config)
 DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
 AMP_TRAINER = RslRlTrainer(amp_config, AMPRunner)
+FINETUNE_TRAINER = RslRlTrainer(ppo_bc_config, FinetuneRunner)
 
 
 def latest_checkpoint(run_dir: Path) -> Path:

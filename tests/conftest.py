@@ -72,7 +72,30 @@ def trained_tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run_dir
 
 
-TRAINING_FIXTURES = {"trained_tiny_run"}
+@pytest.fixture(scope="session")
+def quad_teacher_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A teacher for teacher-student tests: a 3-iteration PPO run of the default task whose labels
+    differ clearly from an untrained student's."""
+    import torch
+
+    from legged_rl.train import latest_checkpoint, train
+
+    run_dir = tmp_path_factory.mktemp("teacher") / "run"
+    # algo=ppo: the [128, 128, 128] teacher these tests were measured with (the tiny quad's own
+    # recipe is ppo_small, [64, 64], whose 4x-scaled labels the student takes longer to match).
+    train(small_config("algo=ppo", "max_iterations=3", "algo.num_steps_per_env=8", f"run_dir={run_dir}"))
+    # A 3-iteration actor still acts near zero, like an untrained student. Scale its output layer
+    # so the labels differ clearly from the student's first actions: there is a gap to close.
+    checkpoint = latest_checkpoint(run_dir)
+    state = torch.load(checkpoint, weights_only=False)
+    actor = state["actor_state_dict"]
+    last = [k for k in actor if k.startswith("mlp.") and k.endswith(".weight")][-1]
+    actor[last] *= 4.0
+    torch.save(state, checkpoint)
+    return run_dir
+
+
+TRAINING_FIXTURES = {"trained_tiny_run", "quad_teacher_run"}
 """Fixtures that train: every test using one (directly or through another fixture) is slow."""
 
 # Children a fast test may start: quick helpers, not pipelines (the code version asks git, videos

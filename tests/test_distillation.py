@@ -21,31 +21,16 @@ from legged_rl.train import StudentRunner, latest_checkpoint, load_run_config, m
 STUDENT = ["algo=distillation", "task.history_length=3"]
 
 
-@pytest.fixture(scope="module")
-def teacher_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    run_dir = tmp_path_factory.mktemp("teacher") / "run"
-    # algo=ppo: the [128, 128, 128] teacher these tests were measured with (the tiny quad's own
-    # recipe is ppo_small, [64, 64], whose 4x-scaled labels the student takes longer to match).
-    train(small_config("algo=ppo", "max_iterations=3", "algo.num_steps_per_env=8", f"run_dir={run_dir}"))
-    # A 3-iteration actor still acts near zero, like an untrained student. Scale its output layer
-    # so the labels differ clearly from the student's first actions: there is a gap to close.
-    checkpoint = latest_checkpoint(run_dir)
-    state = torch.load(checkpoint, weights_only=False)
-    actor = state["actor_state_dict"]
-    last = [k for k in actor if k.startswith("mlp.") and k.endswith(".weight")][-1]
-    actor[last] *= 4.0
-    torch.save(state, checkpoint)
-    return run_dir
-
-
 @pytest.mark.slow
-def test_student_acts_and_the_frozen_teacher_labels_the_states_it_visits(teacher_run: Path, tmp_path: Path):
-    teacher_cfg = load_run_config(teacher_run)
-    cfg = small_config(*STUDENT, f"teacher_run={teacher_run}", "algo.num_steps_per_env=6")
+def test_student_acts_and_the_frozen_teacher_labels_the_states_it_visits(
+    quad_teacher_run: Path, tmp_path: Path
+):
+    teacher_cfg = load_run_config(quad_teacher_run)
+    cfg = small_config(*STUDENT, f"teacher_run={quad_teacher_run}", "algo.num_steps_per_env=6")
     cfg.task.observations["teacher"] = ObsGroup(terms=teacher_cfg.task.group_terms("policy"))
     env = make_env(cfg)
     runner = StudentRunner(env, rsl_rl_config(cfg, teacher_cfg), log_dir=str(tmp_path), progress=False)
-    runner.load_teacher(latest_checkpoint(teacher_run))
+    runner.load_teacher(latest_checkpoint(quad_teacher_run))
     teacher_weights = {k: v.clone() for k, v in runner.alg.teacher.state_dict().items()}
     applied = []
     env_step = env.step
@@ -67,9 +52,11 @@ def test_student_acts_and_the_frozen_teacher_labels_the_states_it_visits(teacher
 
 
 @pytest.mark.slow
-def test_dagger_closes_the_gap_to_the_teacher(teacher_run: Path, tmp_path: Path):
+def test_dagger_closes_the_gap_to_the_teacher(quad_teacher_run: Path, tmp_path: Path):
     run_dir = tmp_path / "student"
-    train(small_config(*STUDENT, f"teacher_run={teacher_run}", "max_iterations=12", f"run_dir={run_dir}"))
+    train(
+        small_config(*STUDENT, f"teacher_run={quad_teacher_run}", "max_iterations=12", f"run_dir={run_dir}")
+    )
     losses = [v for _, v in read_scalars(run_dir / "train.mcap")["Loss/behavior"]]
     assert len(losses) == 12
     # Seed 1 measured: 0.03-0.05 in the first two iterations, about 0.003 in the last three.

@@ -25,7 +25,7 @@ from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import params_with_clip
 from legged_rl.eval.motion_window import MotionWindowSchedule
 from legged_rl.eval.sim2sim import Sim2Sim
-from legged_rl.export.onnx_export import build_contract, export_run
+from legged_rl.export.onnx_export import build_contract, export_run, read_metadata
 from legged_rl.logging.mcap_log import read_scalars
 from legged_rl.motion.clip import from_joint_trajectory
 from legged_rl.motion.data import load_model, motion_data_dir, robot_spec
@@ -72,11 +72,11 @@ def clips(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     ]
 
 
-def universal_config(clips: list[Path], *overrides: str):
+def universal_config(clips: list[Path], *overrides: str, task: str = "tracking_g1_universal"):
     listed = ",".join(str(c) for c in clips)
     return compose_config(
         [
-            "task=tracking_g1_universal",
+            f"task={task}",
             f"task.motion.clip={clips[0]}",
             f"task.motion.clips=[{listed}]",
             "task.motion.validation_clips=[]",
@@ -189,10 +189,23 @@ def test_starts_spread_over_clips_and_the_window_holds_each_clips_last_frame(cli
 
 
 # ----- env and evaluator in lockstep -----
+@pytest.fixture(scope="module")
+def teacher_policy(clips: list[Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An exported (untrained) privileged teacher of the library."""
+    run = tmp_path_factory.mktemp("teacher") / "run"
+    short = ["num_envs=4", "max_iterations=1", "algo.num_steps_per_env=4", *TINY]
+    train(universal_config(clips, *short, f"run_dir={run}", task="tracking_g1_universal_teacher"))
+    return export_run(run)
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("which", ["policy", "teacher_policy"])
 def test_window_observation_matches_the_evaluator_built_from_the_clip_file(
-    policy: Path, clips: list[Path]
+    which: str, clips: list[Path], request: pytest.FixtureRequest
 ) -> None:
+    # The deployable tracker, and the teacher whose privileged terms (true base velocity, each
+    # frame's reference anchor position, foot contacts) the evaluator computes itself.
+    policy = request.getfixturevalue(which)
     assert set(TERMS) >= WINDOW_LOCKSTEP_TERMS
     cfg = load_run_config(policy.parent)
     cfg.task.motion.start = "uniform"
@@ -217,6 +230,7 @@ def test_window_observation_matches_the_evaluator_built_from_the_clip_file(
     mujoco.mj_setState(sim.model, sim.data, env.backend.state[0], INTEGRATION)
     sim.robot.last_action[:] = env.last_action[0].numpy()
     sim.robot.step_count = int(env.episode_length_buf[0])
+    contacts = 0.0
     for _ in range(3):
         action = small_action()
         _, _, done, _ = env.step(action)
@@ -231,6 +245,8 @@ def test_window_observation_matches_the_evaluator_built_from_the_clip_file(
         obs_env = env.get_observations()["policy"][0].numpy()
         obs_sim = Sim2Sim(policy).policy.observe(sim.robot.state())
         np.testing.assert_allclose(obs_sim, obs_env, rtol=0, atol=1e-6)
+        contacts += float(env.foot_contact.sum())
+    assert contacts > 0, "the feet must touch the ground in the compared steps"
 
 
 # ----- the evaluator on clip files -----
@@ -371,3 +387,46 @@ def test_short_multi_clip_training_raises_the_tracking_reward(clips: list[Path],
         values = [v for _, v in scalars[key]]
         first, last = np.mean(values[:3]), np.mean(values[-3:])
         assert last > factor * first, f"{key} went {first:.4f} -> {last:.4f}"
+
+
+# ----- teacher-student over the library -----
+@pytest.mark.slow
+def test_teacher_student_and_fine_tune_give_a_deployable_window_policy(
+    clips: list[Path], teacher_policy: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    short = ["num_envs=4", "max_iterations=1", "algo.num_steps_per_env=4", *TINY]
+    teacher, student, tuned = teacher_policy.parent, tmp_path / "student", tmp_path / "tuned"
+    privileged = {t.name for t in load_run_config(teacher).task.group_terms("policy")}
+    assert {"base_lin_vel", "motion_window_anchor_pos_b", "foot_contact"} <= privileged
+
+    student_task = "tracking_g1_universal_student"
+    train(universal_config(clips, *short, f"teacher_run={teacher}", f"run_dir={student}", task=student_task))
+    train(
+        universal_config(
+            clips,
+            *short,
+            "algo=ppo_bc_tracking",
+            f"teacher_run={teacher}",
+            f"init_from={student}",
+            f"run_dir={tuned}",
+            task=student_task,
+        )
+    )
+    # The teacher is scored in sim2sim on the privileged inputs it trained with.
+    argv = ["eval", str(teacher_policy), "--motion", str(clips[1]), "--episodes", "1"]
+    assert main([*argv, "--no-video", "--out", str(tmp_path / "teacher_eval")]) == 0, capsys.readouterr().err
+    for run in (student, tuned):
+        contract = Contract.from_metadata(read_metadata(export_run(run)))
+        assert contract.command_kind == "motion_window" and contract.history_length == 5
+        assert [t["name"] for t in contract.observation] == [
+            "motion_window",
+            "base_ang_vel",
+            "projected_gravity",
+            "joint_pos_rel",
+            "joint_vel",
+            "last_action",
+        ], "the student reads the window and proprioception only"
+        out = tmp_path / f"{run.name}_eval"
+        argv = ["eval", str(run / "policy.onnx"), "--motion", str(clips[1]), "--episodes", "1"]
+        assert main([*argv, "--no-video", "--out", str(out)]) == 0, capsys.readouterr().err
+        assert np.isfinite(json.loads((out / "report.json").read_text())["mpjpe_anchor_mm"])
