@@ -20,7 +20,10 @@ angles, for the policy's rollout and for the clip alike:
   of each joint's angle, mean over the leg joints and over the arm joints (rad);
 - cost of transport: mechanical work sum |τ q̇| dt over the policy's joints / (m g distance), the
   rollout only (a clip has no torques);
-- velocity RMSE (m/s) of the planar base velocity against the command.
+- velocity RMSE (m/s) of the planar base velocity against the command;
+- yaw rate (rad/s), shown, not judged: its RMSE against the command's 0, and its sway, the RMS
+  about its 1 s moving mean. The clip's sway is what a policy that walks exactly like it would add
+  to `eval --success`'s yaw-rate RMSE.
 
 "Closer to the reference" is |policy - clip| for the first three, the distance itself for the
 joint angles (mean over all joints), and lower for the cost of transport (the clip's is not
@@ -47,6 +50,7 @@ from legged_rl.eval.policy import Policy  # noqa: E402
 from legged_rl.eval.robot import Robot, contract_model  # noqa: E402
 from legged_rl.motion.cli import load_robot_clip  # noqa: E402
 from legged_rl.motion.lookup import resample  # noqa: E402
+from legged_rl.terms.quat import rotate_inverse  # noqa: E402
 
 STANCE_HEIGHT_M = 0.03
 STANCE_SPEED_MPS = 0.3
@@ -102,6 +106,17 @@ def gait_measures(foot_pos: np.ndarray, dt: float) -> dict:
     }
 
 
+def sway_rms(signal: np.ndarray, dt: float, window_s: float = 1.0) -> float:
+    """RMS of `signal` about its centred `window_s` moving mean: the part of a base velocity that
+    swings within each stride, which no command asks for and a stride-averaged one would not see."""
+    k = max(1, int(round(window_s / dt)))
+    if len(signal) < k:
+        raise ValueError(f"{len(signal)} samples is shorter than the {window_s} s window")
+    mean = np.convolve(signal, np.ones(k) / k, mode="valid")
+    start = (k - 1) // 2
+    return float(np.sqrt(np.mean((signal[start : start + len(mean)] - mean) ** 2)))
+
+
 def wasserstein_1d(a: np.ndarray, b: np.ndarray, quantiles: int = 200) -> float:
     """W1 between two 1-D empirical distributions: the mean gap between their quantile functions."""
     q = (np.arange(quantiles) + 0.5) / quantiles
@@ -135,7 +150,7 @@ def walk(
     robot.command = np.array([speed, 0.0, 0.0])
     dt = c.control_dt_s
     sub_dt = dt / robot.substeps
-    foot_pos, joint_pos, qpos, lin_err, work = [], [], [], [], 0.0
+    foot_pos, joint_pos, qpos, lin_err, yaw_rate, work = [], [], [], [], [], 0.0
     start_x, fell = None, False
     for step in range(int(round(seconds / dt))):
         robot.step(policy.act(policy.observe(robot.state()), step))
@@ -149,8 +164,9 @@ def walk(
         foot_pos.append(robot.data.xpos[feet].copy())
         joint_pos.append(robot.data.qpos[robot.joints.qpos_adr].copy())
         qpos.append(robot.data.qpos.copy())
-        lin, _ = robot.base_velocity()
+        lin, yaw = robot.base_velocity()
         lin_err.append(float(np.sum((lin - robot.command[:2]) ** 2)))
+        yaw_rate.append(yaw)
         work += float(np.sum(np.abs(robot.joint_torque() * robot.joint_velocity())) * sub_dt * robot.substeps)
     if fell or start_x is None:
         return {"fell": True}
@@ -164,6 +180,9 @@ def walk(
         "joint_names": list(c.joint_names),
         "dt": dt,
         "lin_vel_rmse_mps": float(np.sqrt(np.mean(lin_err))),
+        # The command's yaw rate is 0 here, so its RMSE is the yaw rate's RMS.
+        "yaw_rate_rmse_radps": float(np.sqrt(np.mean(np.square(yaw_rate)))),
+        "yaw_rate_sway_radps": sway_rms(np.array(yaw_rate), dt),
         "cost_of_transport": work / (robot.total_mass_kg() * GRAVITY * max(distance, 1e-6)),
         "distance_m": distance,
     }
@@ -175,9 +194,11 @@ def clip_reference(clip_path: str, fps: float, foot_bodies: list[str], joint_nam
     joints = [clip.joint_names.index(j) for j in joint_names]
     dt = 1.0 / fps
     speed = np.linalg.norm(clip.root_pos[-1, :2] - clip.root_pos[0, :2]) / ((clip.num_frames - 1) * dt)
+    yaw_rate = rotate_inverse(clip.root_quat, clip.root_ang_vel)[:, 2]  # in the root's frame, as the robot's
     return {
         **gait_measures(clip.body_pos[:, feet], dt),
         "speed_mps": float(speed),
+        "yaw_rate_sway_radps": sway_rms(yaw_rate, dt),
         "joint_pos": clip.joint_pos[:, joints],
         "clip": clip,
     }
@@ -235,20 +256,21 @@ def markdown(table: dict) -> str:
     ref = table["reference"]
     lines = [
         "| rollout | speed (m/s) | stride (Hz) | duty | clearance (cm) | W1 legs / arms / all (rad) | CoT "
-        "| lin RMSE (m/s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| lin RMSE (m/s) | yaw RMSE / sway (rad/s) |",
+        "|---|---|---|---|---|---|---|---|---|",
         f"| clip | {ref['speed_mps']:.2f} | {ref['stride_frequency_hz']:.2f} | {ref['duty_factor']:.2f} | "
-        f"{100 * ref['foot_clearance_m']:.1f} | 0 | - | - |",
+        f"{100 * ref['foot_clearance_m']:.1f} | 0 | - | - | - / {ref['yaw_rate_sway_radps']:.2f} |",
     ]
     for r in table["rows"]:
         if r["fell"]:
-            lines.append(f"| {r['policy']} | {r['speed_mps']:.1f} | fell | | | | | |")
+            lines.append(f"| {r['policy']} | {r['speed_mps']:.1f} | fell | | | | | | |")
             continue
         lines.append(
             f"| {r['policy']} | {r['speed_mps']:.1f} | {r['stride_frequency_hz']:.2f} "
             f"| {r['duty_factor']:.2f} | {100 * r['foot_clearance_m']:.1f} "
             f"| {r['joint_w1_legs_rad']:.3f} / {r['joint_w1_arms_rad']:.3f} / {r['joint_w1_mean_rad']:.3f} "
-            f"| {r['cost_of_transport']:.2f} | {r['lin_vel_rmse_mps']:.3f} |"
+            f"| {r['cost_of_transport']:.2f} | {r['lin_vel_rmse_mps']:.3f} "
+            f"| {r['yaw_rate_rmse_radps']:.2f} / {r['yaw_rate_sway_radps']:.2f} |"
         )
     for v in table.get("verdicts", []):
         if "closer" not in v:
@@ -356,7 +378,8 @@ def main(argv: list[str] | None = None) -> int:
             if not run["fell"]:
                 row |= gait_measures(run["foot_pos"], run["dt"])
                 row |= joint_distances(run["joint_pos"], ref["joint_pos"], run["joint_names"])
-                row |= {k: run[k] for k in ("lin_vel_rmse_mps", "cost_of_transport", "distance_m")}
+                measured = ("lin_vel_rmse_mps", "yaw_rate_rmse_radps", "yaw_rate_sway_radps")
+                row |= {k: run[k] for k in (*measured, "cost_of_transport", "distance_m")}
                 if speed == args.speeds[0]:
                     framed[name] = run
             table["rows"].append(row)

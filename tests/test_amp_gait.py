@@ -63,6 +63,8 @@ def _row(policy: str, speed: float, **values: float) -> dict:
         "joint_w1_mean_rad": 0.2,
         "cost_of_transport": 1.0,
         "lin_vel_rmse_mps": 0.1,
+        "yaw_rate_rmse_radps": 0.3,
+        "yaw_rate_sway_radps": 0.2,
     }
     return {"policy": policy, "speed_mps": speed, "fell": False, **base, **values}
 
@@ -100,4 +102,19 @@ def test_a_fall_fails_the_verdict() -> None:
 
 
 def _reference() -> dict:
-    return {"speed_mps": 0.7, "stride_frequency_hz": 0.75, "duty_factor": 0.45, "foot_clearance_m": 0.15}
+    return {
+        "speed_mps": 0.7,
+        "stride_frequency_hz": 0.75,
+        "duty_factor": 0.45,
+        "foot_clearance_m": 0.15,
+        "yaw_rate_sway_radps": 0.4,
+    }
+
+
+def test_sway_is_the_swing_about_the_moving_mean() -> None:
+    t = np.arange(500) * DT  # 10 s
+    turning = 0.3 + 0.5 * np.sin(2 * np.pi * 1.0 * t)  # a steady turn plus a 1 Hz swing
+    assert amp_gait.sway_rms(turning, DT) == pytest.approx(0.5 / np.sqrt(2), rel=0.01)
+    assert amp_gait.sway_rms(np.full(100, 0.3), DT) == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="shorter"):
+        amp_gait.sway_rms(turning[:20], DT)
