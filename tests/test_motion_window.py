@@ -383,6 +383,11 @@ def test_short_multi_clip_training_raises_the_tracking_reward(clips: list[Path],
         )
     )
     scalars = read_scalars(run / "train.mcap")
+    # The run's progress per clip is in its log (the sampler's success rate of each clip's starts).
+    for key in ("Library/success/arms", "Library/success/elbows", "Library/success_mean"):
+        values = [v for _, v in scalars[key]]
+        assert values and all(0.0 <= v <= 1.0 for v in values), (key, values)
+    assert 0.0 < scalars["Sampling/entropy"][-1][1] <= 1.0
     for key, factor in (("Episode_Reward/motion_body_pos", 1.3), ("Train/mean_reward", 1.5)):
         values = [v for _, v in scalars[key]]
         first, last = np.mean(values[:3]), np.mean(values[-3:])

@@ -41,6 +41,10 @@ class CommandTerm:
         """The exported policy's `command` block: {kind, params}."""
         raise NotImplementedError
 
+    def episode_log(self) -> dict[str, float]:
+        """Scalars for the training log, written when episodes end (the term's own statistics)."""
+        return {}
+
     def state_dict(self) -> dict:
         """What a checkpoint keeps of the term (statistics that outlive episodes)."""
         return {}

@@ -224,6 +224,10 @@ class MotionCommand(CommandTerm):
         """The arrays (T, ...) the exported contract carries, by `REFERENCE_FIELDS` name: the clip."""
         return {name: getattr(self, name) for name in REFERENCE_FIELDS}
 
+    def episode_log(self) -> dict[str, float]:
+        """The start sampler's spread (entropy 1: uniform) and its most drawn bin."""
+        return {f"Sampling/{key.removeprefix('sampling_')}": v for key, v in self.sampler.metrics().items()}
+
     def state_dict(self) -> dict:
         return {"sampler": self.sampler.state_dict()}
 
