@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import sys
 from pathlib import Path
 
 import mujoco
@@ -435,3 +436,28 @@ def test_teacher_student_and_fine_tune_give_a_deployable_window_policy(
         argv = ["eval", str(run / "policy.onnx"), "--motion", str(clips[1]), "--episodes", "1"]
         assert main([*argv, "--no-video", "--out", str(out)]) == 0, capsys.readouterr().err
         assert np.isfinite(json.loads((out / "report.json").read_text())["mpjpe_anchor_mm"])
+
+
+@pytest.mark.slow
+def test_both_splits_of_the_library_are_reported(clips: list[Path], tmp_path: Path) -> None:
+    sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
+    import tracking_splits
+
+    run = tmp_path / "run"
+    cfg = universal_config(
+        clips, "num_envs=4", "max_iterations=1", "algo.num_steps_per_env=4", f"run_dir={run}", *TINY
+    )
+    cfg.task.motion.clips = [str(clips[0].parent / "*.npz")]
+    cfg.task.motion.validation_clips = [str(clips[1])]  # held out of what the glob matches
+    train(cfg)
+    export_run(run)
+    assert {k: [p.name for p in v] for k, v in tracking_splits.split_clips(run).items()} == {
+        "validation": ["elbows.npz"],
+        "training": ["arms.npz"],
+    }
+    out = tmp_path / "splits"
+    assert tracking_splits.main([str(run), str(run / "policy.onnx"), "--out", str(out)]) == 0
+    table = (out / "splits.md").read_text()
+    assert "| validation | 1 |" in table and "| training | 1 |" in table
+    for split in ("validation", "training"):
+        assert json.loads((out / split / "report.json").read_text())["clips"] == 1

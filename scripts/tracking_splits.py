@@ -1,0 +1,92 @@
+"""A universal tracker on both splits of its library: the clips it trained on and the held-out ones.
+
+    python scripts/tracking_splits.py RUN POLICY.onnx --out DIR [--episodes 1] [--seed 0]
+        [--splits validation training]
+
+RUN is the run folder whose config names the library (`task.motion.clips`, `validation_clips`);
+POLICY any export of it (the teacher's, a student's). Each split is evaluated as `legged-rl eval
+POLICY --motion ...` does several clips, in `DIR/<split>/` (a row per clip and a summary,
+report.json);
+`DIR/splits.md` tabulates both summaries and every clip that failed an episode, with how long it
+was tracked before it was lost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from legged_rl.errors import UserError
+from legged_rl.eval.motion_clips import evaluate_clips, format_rows
+from legged_rl.eval.policy import load_policy
+from legged_rl.eval.sim2sim import EvalSettings
+from legged_rl.motion.data import expand_clips
+from legged_rl.train import load_run_config
+from tasks.tracking.universal import training_clips
+
+
+def split_clips(run: Path) -> dict[str, list[Path]]:
+    motion = load_run_config(run).task.motion
+    held = list(motion.validation_clips)
+    return {
+        "validation": expand_clips(held, setting="task.motion.validation_clips") if held else [],
+        "training": training_clips(motion),
+    }
+
+
+def markdown(reports: dict[str, dict], control_dt_s: float) -> str:
+    lines = [
+        "| split | clips | success rate | clips tracked | MPJPE anchor / global (mm) | joint error (rad) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for split, r in reports.items():
+        lines.append(
+            f"| {split} | {len(r['per_clip'])} | {r['success_rate']:.2f} | {r['clips_tracked']} "
+            f"| {r['mpjpe_anchor_mm']:.1f} / {r['mpjpe_global_mm']:.1f} | {r['joint_error_rad']:.3f} |"
+        )
+    failed = [
+        (s, row) for s, r in reports.items() for row in r["per_clip"] if row["successes"] < row["episodes"]
+    ]
+    if failed:
+        lines += ["", "| split | failed clip | successes | tracked for (s, mean) |", "|---|---|---|---|"]
+        lines += [
+            f"| {s} | {Path(row['clip']).name} | {row['successes']}/{row['episodes']} "
+            f"| {row['frames_tracked'] * control_dt_s:.1f} |"
+            for s, row in failed
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("policy", type=Path)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--splits", nargs="+", default=["validation", "training"])
+    args = parser.parse_args(argv)
+    try:
+        clips = split_clips(args.run)
+        settings = EvalSettings(seed=args.seed, episodes=args.episodes, video=False)
+        reports = {}
+        for split in args.splits:
+            if not clips.get(split):
+                print(f"{split}: no clips in {args.run}'s config", file=sys.stderr)
+                continue
+            reports[split] = evaluate_clips(args.policy, clips[split], args.out / split, settings=settings)
+            print(f"{split}:\n{format_rows(reports[split])}")
+    except UserError as err:
+        print(f"tracking_splits: error: {err}", file=sys.stderr)
+        return 2
+    if not reports:
+        return 2
+    text = markdown(reports, load_policy(args.policy)[1].control_dt_s)
+    (args.out / "splits.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
