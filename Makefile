@@ -27,11 +27,12 @@ train: install
 	$(BIN)/legged-rl plot $(RUN_DIR)
 
 # The suite CI runs (.ci/run): everything, the `slow` tests included: unit tests, every-task smoke
-# tests, learning runs.
+# tests, learning runs. Two workers (pytest-xdist), a test file each at a time, one torch thread
+# each: on 2 cores about half the time of one worker, without the two oversubscribing the cores.
 test: install
 	$(BIN)/ruff format --check .
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2 --dist loadfile --durations=15
 
 # Unit and lockstep tests only, under 3 minutes on 2 cores: the tests marked `slow` (training,
 # subprocesses, MJX compiles, long evaluations) are left out; tests/conftest.py fails an unmarked test

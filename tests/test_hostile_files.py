@@ -218,6 +218,9 @@ def test_second_training_into_a_running_folder_is_refused(tmp_path: Path) -> Non
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        # A suite started in the background (`nohup make test &`) ignores SIGINT, and a child inherits
+        # that: the training below would never see the Ctrl-C that stops it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 120
@@ -233,8 +236,8 @@ def test_second_training_into_a_running_folder_is_refused(tmp_path: Path) -> Non
         resumed = run_cli("train", f"run_dir={run}", "resume=true", "max_iterations=200000", cwd=tmp_path)
         assert_one_line_error(resumed, "train", "in use by another training")
     finally:
-        # It exits within ~2 s of SIGINT on a quiet machine; once, under a load of about 5, it had not
-        # after 60 s (not reproduced since): a generous limit, still failing a training that hangs.
+        # It exits within ~2 s of SIGINT on a quiet machine: a generous limit, still failing a training
+        # that hangs. (The two times it had not, its suite ran in the background: SIGINT was ignored.)
         first.send_signal(signal.SIGINT)
         try:
             first.wait(timeout=180)
