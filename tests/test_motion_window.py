@@ -189,6 +189,16 @@ def test_starts_spread_over_clips_and_the_window_holds_each_clips_last_frame(cli
     assert (frames[:, 0] == m.frame).all()
 
 
+def test_the_log_gives_each_clips_success_from_the_episodes_that_ended(clips: list[Path]) -> None:
+    m = make_env(universal_config(clips, "num_envs=4")).commands
+    m.clip_id[:] = torch.tensor([0, 1, 1, 0])  # arms, elbows, elbows, arms
+    terminated = torch.tensor([True, False, True, False])
+    log = m.episode_log(torch.tensor([0, 1, 2]), terminated)  # env 3 is still running
+    assert log["Library/success/arms"].tolist() == [0.0]
+    assert log["Library/success/elbows"].tolist() == [1.0, 0.0]
+    assert log["Library/success"].tolist() == [0.0, 1.0, 0.0]
+
+
 # ----- env and evaluator in lockstep -----
 @pytest.fixture(scope="module")
 def teacher_policy(clips: list[Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -385,7 +395,7 @@ def test_short_multi_clip_training_raises_the_tracking_reward(clips: list[Path],
     )
     scalars = read_scalars(run / "train.mcap")
     # The run's progress per clip is in its log (the sampler's success rate of each clip's starts).
-    for key in ("Library/success/arms", "Library/success/elbows", "Library/success_mean"):
+    for key in ("Library/success/arms", "Library/success/elbows", "Library/success"):
         values = [v for _, v in scalars[key]]
         assert values and all(0.0 <= v <= 1.0 for v in values), (key, values)
     assert 0.0 < scalars["Sampling/entropy"][-1][1] <= 1.0

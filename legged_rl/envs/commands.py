@@ -41,8 +41,10 @@ class CommandTerm:
         """The exported policy's `command` block: {kind, params}."""
         raise NotImplementedError
 
-    def episode_log(self) -> dict[str, float]:
-        """Scalars for the training log, written when episodes end (the term's own statistics)."""
+    def episode_log(self, ids: torch.Tensor, terminated: torch.Tensor) -> dict:
+        """The term's own statistics for the training log, when the episodes of envs `ids` end
+        (`terminated`: (num_envs,) bool, those that failed). A value is a number, or a 1-D tensor of
+        per-episode values that the log averages over every episode of the iteration."""
         return {}
 
     def state_dict(self) -> dict:

@@ -477,7 +477,7 @@ class LeggedEnv(VecEnv):
         n_exploded = int(exploded.sum())
         self.exploded_total += n_exploded
         log["Env/exploded_resets_total"] = float(self.exploded_total)
-        log |= self.commands.episode_log()
+        log |= self.commands.episode_log(ids, terminated)
         for sums in self.episode_sums.values():
             sums[ids] = 0.0
         return log

@@ -224,7 +224,7 @@ class MotionCommand(CommandTerm):
         """The arrays (T, ...) the exported contract carries, by `REFERENCE_FIELDS` name: the clip."""
         return {name: getattr(self, name) for name in REFERENCE_FIELDS}
 
-    def episode_log(self) -> dict[str, float]:
+    def episode_log(self, ids: torch.Tensor, terminated: torch.Tensor) -> dict:
         """The start sampler's spread (entropy 1: uniform) and its most drawn bin."""
         return {f"Sampling/{key.removeprefix('sampling_')}": v for key, v in self.sampler.metrics().items()}
 

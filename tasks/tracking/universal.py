@@ -197,21 +197,16 @@ class MotionLibraryCommand(MotionCommand):
         block["params"]["window"] = window_block(self.offsets.tolist())
         return block
 
-    def episode_log(self) -> dict[str, float]:
-        """The run's progress per clip: `Library/success/<clip>`, 1 - the failure rate (the sampler's
-        moving average) of episodes started in that clip, over its bins that have had one; their
-        mean, and the share of clips at 0.9 or more."""
-        s, log = self.sampler, super().episode_log()
-        rates = []
-        for c, path in enumerate(self.clip_paths):
-            bins = slice(int(s.first_bin[c]), int(s.first_bin[c] + s.clip_bins[c]))
-            seen = s.episodes[bins] > 0
-            if seen.any():
-                rates.append(1.0 - float(s.failure_rate[bins][seen].mean()))
-                log[f"Library/success/{path.stem}"] = rates[-1]
-        if rates:
-            log["Library/success_mean"] = sum(rates) / len(rates)
-            log["Library/clips_at_0.9"] = sum(r >= 0.9 for r in rates) / len(rates)
+    def episode_log(self, ids: torch.Tensor, terminated: torch.Tensor) -> dict:
+        """The run's progress per clip: `Library/success/<clip>`, the share of the iteration's
+        episodes of that clip that ended without a failure (at the clip's end or the time limit),
+        and `Library/success` over all of them."""
+        log = super().episode_log(ids, terminated)
+        succeeded = (~terminated[ids]).float()
+        clips = self.clip_id[ids]  # before the reset draws these envs' next clips
+        for c in torch.unique(clips).tolist():
+            log[f"Library/success/{self.clip_paths[c].stem}"] = succeeded[clips == c]
+        log["Library/success"] = succeeded
         return log
 
     def state_dict(self) -> dict:
