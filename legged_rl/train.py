@@ -336,10 +336,7 @@ class Runner(OnPolicyRunner):
 
     def init_weights(self, source: Path) -> None:
         """Actor and critic weights (observation normalisers included) from another run's checkpoint."""
-        path = latest_checkpoint(source) if source.is_dir() else source
-        if not path.is_file():
-            raise UserError(f"init_from={source}: no such run folder or checkpoint")
-        loaded = load_checkpoint(path)
+        path, loaded = init_checkpoint(source)
         try:
             if "actor_state_dict" not in loaded or "critic_state_dict" not in loaded:
                 raise ValueError("not a PPO checkpoint (no actor_state_dict and critic_state_dict)")
@@ -409,10 +406,7 @@ class FinetuneRunner(Runner):
 
     def init_weights(self, source: Path) -> None:
         """The actor from a distillation run's student (or a PPO run's actor), normaliser included."""
-        path = latest_checkpoint(source) if source.is_dir() else source
-        if not path.is_file():
-            raise UserError(f"init_from={source}: no such run folder or checkpoint")
-        loaded = load_checkpoint(path)
+        path, loaded = init_checkpoint(source)
         state = loaded.get("student_state_dict", loaded.get("actor_state_dict"))
         try:
             if state is None:
@@ -448,6 +442,14 @@ DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
 AMP_TRAINER = RslRlTrainer(amp_config, AMPRunner)
 FINETUNE_TRAINER = RslRlTrainer(ppo_bc_config, FinetuneRunner)
+
+
+def init_checkpoint(source: Path) -> tuple[Path, dict]:
+    """`init_from`'s checkpoint (a run folder's latest, or the file itself) and its contents."""
+    path = latest_checkpoint(source) if source.is_dir() else source
+    if not path.is_file():
+        raise UserError(f"init_from={source}: no such run folder or checkpoint")
+    return path, load_checkpoint(path)
 
 
 def latest_checkpoint(run_dir: Path) -> Path:
