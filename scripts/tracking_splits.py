@@ -7,8 +7,9 @@ RUN is the run folder whose config names the library (`task.motion.clips`, `vali
 POLICY any export of it (the teacher's, a student's). Each split is evaluated as `legged-rl eval
 POLICY --motion ...` does several clips, in `DIR/<split>/` (a row per clip and a summary,
 report.json);
-`DIR/splits.md` tabulates both summaries and every clip that failed an episode, with how long it
-was tracked before it was lost.
+`DIR/splits.md` tabulates both summaries and every clip that failed an episode, with when each failed
+episode lost it and why (`legged_rl/eval/motion_loss.py`: out of joint range, a ground contact,
+a fall, or an end effector's drift).
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from pathlib import Path
 
 from legged_rl.errors import UserError
 from legged_rl.eval.motion_clips import evaluate_clips, format_rows
-from legged_rl.eval.policy import load_policy
 from legged_rl.eval.sim2sim import EvalSettings
 from legged_rl.motion.data import expand_clips
 from legged_rl.train import load_run_config
@@ -35,7 +35,7 @@ def split_clips(run: Path) -> dict[str, list[Path]]:
     }
 
 
-def markdown(reports: dict[str, dict], control_dt_s: float) -> str:
+def markdown(reports: dict[str, dict]) -> str:
     lines = [
         "| split | clips | success rate | clips tracked | MPJPE anchor / global (mm) | joint error (rad) |",
         "|---|---|---|---|---|---|",
@@ -49,13 +49,22 @@ def markdown(reports: dict[str, dict], control_dt_s: float) -> str:
         (s, row) for s, r in reports.items() for row in r["per_clip"] if row["successes"] < row["episodes"]
     ]
     if failed:
-        lines += ["", "| split | failed clip | successes | tracked for (s, mean) |", "|---|---|---|---|"]
+        lines += ["", "| split | failed clip | successes | lost at (s) | why |", "|---|---|---|---|---|"]
         lines += [
             f"| {s} | {Path(row['clip']).name} | {row['successes']}/{row['episodes']} "
-            f"| {row['frames_tracked'] * control_dt_s:.1f} |"
+            f"| {', '.join(lost_times(row))} | {'; '.join(loss_reason(lost) for lost in row['lost'])} |"
             for s, row in failed
         ]
     return "\n".join(lines) + "\n"
+
+
+def lost_times(row: dict) -> list[str]:
+    return [f"{lost['lost_at_s']:.1f}" for lost in row["lost"]]
+
+
+def loss_reason(lost: dict) -> str:
+    """One failed episode's cause as a table cell: the test that fired and what was found."""
+    return f"{lost['lost_cause']} ({lost['lost_test']}: {lost['lost_detail']})"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if not reports:
         return 2
-    text = markdown(reports, load_policy(args.policy)[1].control_dt_s)
+    text = markdown(reports)
     (args.out / "splits.md").write_text(text)
     print(text)
     return 0

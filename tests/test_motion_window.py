@@ -354,6 +354,11 @@ def test_eval_on_several_clips_gives_a_row_per_clip_and_a_summary(
     ):
         assert np.isfinite(report[key]), key
     assert report["per_clip"][1]["frames_tracked"] <= 100  # the 2 s clip, not the embedded 3 s one
+    for row in report["per_clip"]:  # each failed episode says when and why the clip was lost
+        assert len(row["lost"]) == row["episodes"] - row["successes"]
+        assert all(
+            lost["lost_cause"] in {"joint range", "ground contact", "fall", "drift"} for lost in row["lost"]
+        )
     folder = tmp_path / "folder"
     assert (
         main(

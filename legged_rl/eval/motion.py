@@ -14,7 +14,9 @@ joints), runs to the clip's end or the first tracking failure, and reports:
   skeletons expressed in their own anchor body's frame (pose error, blind to global drift);
 - `mpjpe_global_mm`: the same in the world frame;
 - `joint_error_rad`: mean absolute joint-angle error;
-- `root_drift_m`: horizontal distance of the root from the reference's at the episode's end.
+- `root_drift_m`: horizontal distance of the root from the reference's at the episode's end;
+- for an episode that failed, `lost_at_s`, `lost_test`, `lost_cause` and `lost_detail`: when the
+  clip was lost, which test failed, and why (`eval/motion_loss.py`).
 
 As in training, the state after control step t is compared with reference frame t, the frame the
 policy observed when it acted (the env advances the reference after scoring the step): the
@@ -31,6 +33,7 @@ import numpy as np
 
 from legged_rl.contract.motion import REFERENCE_FIELDS
 from legged_rl.contract.rules import ContractError
+from legged_rl.eval.motion_loss import NO_LOSS, LossExplainer
 from legged_rl.eval.observations import MotionFrame
 from legged_rl.eval.schedules import CommandSchedule
 from legged_rl.eval.scorers import Scorer
@@ -178,18 +181,24 @@ class MotionSchedule(CommandSchedule):
         return qpos
 
 
-def tracking_failed(params: dict, ref: Reference, k: int, robot: Robot, bodies: np.ndarray) -> bool:
-    """Training's termination test: anchor height or tilt, or an end effector's height, off."""
+def tracking_failure(params: dict, ref: Reference, k: int, robot: Robot, bodies: np.ndarray) -> str | None:
+    """Training's termination test: which of the anchor's height or tilt, or an end effector's
+    height, is off the reference's by more than its limit (None while none is)."""
     pos, anchor_quat = robot.data.xpos[bodies], robot.data.xquat[bodies[0]]
     if abs(pos[0, 2] - ref.body_pos[k, 0, 2]) > params["anchor_height_limit_m"]:
-        return True
+        return "anchor height"
     down = np.array([0.0, 0.0, -1.0])
     gravity_z = rotate_inverse(anchor_quat, down)[2]
     ref_gravity_z = rotate_inverse(ref.body_quat[k, 0], down)[2]
     if abs(gravity_z - ref_gravity_z) > params["anchor_gravity_limit"]:
-        return True
+        return "anchor tilt"
     ee = ref.end_effectors
-    return bool(np.any(np.abs(pos[ee, 2] - ref.body_pos[k, ee, 2]) > params["end_effector_height_limit_m"]))
+    off = np.abs(pos[ee, 2] - ref.body_pos[k, ee, 2]) > params["end_effector_height_limit_m"]
+    return f"{ref.body_names[ee[int(np.argmax(off))]]} height" if np.any(off) else None
+
+
+def tracking_failed(params: dict, ref: Reference, k: int, robot: Robot, bodies: np.ndarray) -> bool:
+    return tracking_failure(params, ref, k, robot, bodies) is not None
 
 
 def anchor_frame_positions(body_pos: np.ndarray, anchor_quat: np.ndarray) -> np.ndarray:
@@ -205,12 +214,15 @@ class MotionScorer(Scorer):
         self.params = params
         self.ref = Reference(params)
         self.schedule: MotionSchedule | None = None
+        self.explainer: LossExplainer | None = None
 
     def reset(self, robot: Robot) -> None:
         self.anchor_err, self.global_err, self.joint_err = [], [], []
         self.last_frame = 0
         self.bodies = _body_ids(robot, self.ref.body_names)
         self.failed = False
+        self.loss = dict(NO_LOSS)
+        self.explainer = self.explainer or LossExplainer(robot, self.ref, 1.0 / self.params["fps"])
 
     def after_step(self, robot: Robot, step: int) -> None:
         k = self.ref.frame_at(step)  # the frame this step's action saw
@@ -223,20 +235,27 @@ class MotionScorer(Scorer):
         self.global_err.append(float(np.mean(np.linalg.norm(pos - ref_pos, axis=-1))))
         q = d.qpos[robot.joints.qpos_adr]
         self.joint_err.append(float(np.mean(np.abs(q - ref.joint_pos[k]))))
-        self.failed = self.failed or tracking_failed(self.params, ref, k, robot, self.bodies)
+        test = None if self.failed else tracking_failure(self.params, ref, k, robot, self.bodies)
+        if test is not None:
+            self.failed = True
+            self.loss = self.explainer.account(k, test)
         self.last_frame = k
         root = d.qpos[robot.root_qpos : robot.root_qpos + 2]
         self.drift = float(np.linalg.norm(root - ref.root_pos[k, :2]))
 
     def score(self, episode: Episode) -> dict:
         completed = self.last_frame >= self.ref.num_frames - 1
+        success = bool(completed and not self.failed and episode.outcome != "fell")
+        if not success and self.loss["lost_test"] is None:  # fell before any tracking test fired
+            self.loss = self.explainer.account(self.last_frame, "fall")
         return {
-            "success": bool(completed and not self.failed and episode.outcome != "fell"),
+            "success": success,
             "frames_tracked": self.last_frame + 1,
             "mpjpe_anchor_mm": 1000.0 * float(np.mean(self.anchor_err)),
             "mpjpe_global_mm": 1000.0 * float(np.mean(self.global_err)),
             "joint_error_rad": float(np.mean(self.joint_err)),
             "root_drift_m": self.drift,
+            **self.loss,
         }
 
     def summarise(self, episodes: list[dict]) -> dict:

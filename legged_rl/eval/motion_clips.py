@@ -5,7 +5,8 @@ Each clip is a plain evaluation (`sim2sim.evaluate` with that clip), written to 
 `<out>/<index>_<clip name>/`; `<out>/report.json` holds the rows and the summary:
 `success_rate` (successful episodes over all episodes), `clips_tracked` (clips whose every episode
 succeeded), and the means over clips of each clip's mean `mpjpe_anchor_mm`, `mpjpe_global_mm`,
-`joint_error_rad` and `root_drift_m` (the `motion` kind's measures, `eval/motion.py`). Every clip
+`joint_error_rad` and `root_drift_m` (the `motion` kind's measures, `eval/motion.py`); each row's
+`lost` lists its failed episodes with when and why the clip was lost (`eval/motion_loss.py`). Every clip
 is loaded and checked before the first is run, so a bad one is refused before any work.
 """
 
@@ -32,6 +33,7 @@ from legged_rl.eval.sim2sim import (
 CLIP_SUFFIXES = (".csv", ".npz")
 ROW_KEYS = ("successes", "episodes", "frames_tracked", "mpjpe_anchor_mm", "mpjpe_global_mm")
 ROW_KEYS += ("joint_error_rad", "root_drift_m")
+LOSS_KEYS = ("episode", "lost_at_s", "lost_test", "lost_cause", "lost_detail")
 MEAN_KEYS = ("mpjpe_anchor_mm", "mpjpe_global_mm", "joint_error_rad", "root_drift_m")
 
 
@@ -85,6 +87,9 @@ def evaluate_clips(
                 "clip": report_name(clip, out_dir),
                 "success": bool(report["success"]),
                 **{k: report[k] for k in ROW_KEYS},
+                "lost": [
+                    {k: e[k] for k in LOSS_KEYS} for e in report["per_episode"] if e["lost_test"] is not None
+                ],
                 "report": report_name(folder / "report.json", out_dir),
             }
         )
