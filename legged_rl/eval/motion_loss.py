@@ -20,7 +20,7 @@ MuJoCo only, as the evaluator.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -28,7 +28,6 @@ import numpy as np
 from legged_rl.motion.checks import CollisionGeoms
 
 if TYPE_CHECKING:
-    from legged_rl.eval.motion import Reference
     from legged_rl.eval.robot import Robot
 
 LOOK_BACK_S = 1.0
@@ -41,7 +40,9 @@ NO_LOSS = {"lost_at_s": None, "lost_test": None, "lost_cause": None, "lost_detai
 class LossExplainer:
     """Looks at the reference around the moment a tracker lost it (see the module docstring)."""
 
-    def __init__(self, robot: Robot, ref: Reference, control_dt_s: float) -> None:
+    def __init__(self, robot: Robot, ref: Any, control_dt_s: float) -> None:
+        """`ref`: the reference as arrays (`eval/motion.py:Reference`: root_pos, root_quat,
+        joint_pos in the policy's joint order, num_frames); not imported, since that module uses this one."""
         from legged_rl.motion.data import ROBOTS
 
         self.model, self.ref, self.dt = robot.model, ref, control_dt_s
