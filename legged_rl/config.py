@@ -326,6 +326,12 @@ class AlgoConfig:
     max_grad_norm: float = 1.0
     schedule: str = "adaptive"
     desired_kl: float = 0.01
+    mixed_precision: bool = False
+    """The update's forward passes and losses under bfloat16 autocast (rsl-rl-lib's
+    `use_mixed_precision`, in PPO and distillation; the rollout stays float32). On a CPU with
+    AVX512-BF16 or AMX (AMD Zen 4, Intel Sapphire Rapids) the matrix work runs about twice as fast
+    (`python -m legged_rl.bench.precision` measures it and the precision lost); elsewhere it is
+    emulated and slower."""
     estimator: EstimatorConfig = field(default_factory=lambda: EstimatorConfig())
     """algo=dreamwaq: the context estimator and its loss."""
     gradient_length: int = 15

@@ -99,6 +99,7 @@ def ppo_config(cfg: TrainConfig, algorithm: dict | None = None, actor: dict | No
         "max_grad_norm": a.max_grad_norm,
         "schedule": a.schedule,
         "desired_kl": a.desired_kl,
+        "use_mixed_precision": a.mixed_precision,
     }
     return {
         **_runner_config(cfg),
@@ -177,6 +178,7 @@ def distillation_config(cfg: TrainConfig, teacher: TrainConfig | None = None) ->
             "gradient_length": a.gradient_length,
             "max_grad_norm": a.max_grad_norm,
             "loss_type": a.loss_type,
+            "use_mixed_precision": a.mixed_precision,
         },
         "student": mlp_actor_config(cfg),
         "teacher": actor_config(teacher),  # the teacher labels with its mean action

@@ -79,20 +79,31 @@ def test_resume_keeps_the_terrain_curriculum(tmp_path: Path) -> None:
     assert set(wider.env.terrain.curriculum.levels.tolist()) <= {1, 2, 3}
 
 
+def test_mixed_precision_reaches_rsl_rl_ppo(tmp_path: Path) -> None:
+    for mixed in (False, True):
+        cfg = small_config(f"algo.mixed_precision={mixed}")
+        runner = Runner(make_env(cfg, num_envs=4), rsl_rl_config(cfg), log_dir=str(tmp_path), progress=False)
+        assert runner.alg.use_mixed_precision is mixed
+
+
 def _mean(points: list[tuple[int, float]]) -> float:
     return float(np.mean([v for _, v in points]))
 
 
 @pytest.mark.slow
-def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path) -> None:
-    """The CI learning check: ~80 s of PPO on the default task with a fixed seed."""
+@pytest.mark.parametrize("mixed_precision", [False, True], ids=["float32", "bfloat16"])
+def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path, mixed_precision: bool) -> None:
+    """The CI learning check: ~80 s of PPO on the default task with a fixed seed, with the update in
+    float32 and under bfloat16 autocast (`algo.mixed_precision`)."""
     run = tmp_path / "learn"
-    train(small_config("num_envs=256", "max_iterations=80", "seed=1", f"run_dir={run}"))
+    overrides = ("num_envs=256", "max_iterations=80", "seed=1", f"algo.mixed_precision={mixed_precision}")
+    train(small_config(*overrides, f"run_dir={run}"))
+    assert load_run_config(run).algo.mixed_precision is mixed_precision
     curves = read_run_scalars(run_segments(run))
     reward = curves["Train/mean_reward"]
     tracking = curves["Episode_Reward/track_lin_vel_xy"]
     # Measured at this seed (ppo_small, 2026-12-21): mean episode reward -0.9 -> 7.3, tracking term
-    # 0.002 -> 0.68.
+    # 0.002 -> 0.68 in float32; -0.9 -> 8.0 and 0.002 -> 0.74 under bfloat16 autocast (2026-12-21).
     assert _mean(reward[-5:]) > reward[0][1] + 3.0, reward
     assert _mean(tracking[-5:]) > 5.0 * tracking[0][1], tracking
 

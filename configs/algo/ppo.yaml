@@ -18,3 +18,5 @@ entropy_coef: 0.01
 max_grad_norm: 1.0
 schedule: adaptive
 desired_kl: 0.01
+# bfloat16 autocast in the update (config.py, AlgoConfig.mixed_precision): off by default.
+mixed_precision: false
