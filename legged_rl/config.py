@@ -194,6 +194,63 @@ class HeightScanConfig:
 
 
 @dataclass
+class HeightMapConfig:
+    """An egocentric elevation map a deployed robot could have (the deployable `height_map` and
+    `height_map_mask` terms, `legged_rl/envs/height_map.py`): the terrain measured by vertical rays
+    on a yaw-aligned grid around the base, with the errors a real map has. Its geometry goes into the
+    contract (`height_map`), so an evaluator casts the same rays on its own model."""
+
+    size_x_m: float = 1.6
+    """Extent of the grid along the heading (H rows of points, `resolution_m` apart)."""
+    size_y_m: float = 1.0
+    """Extent across the heading (W columns)."""
+    resolution_m: float = 0.1
+    center_x_m: float = 0.0
+    """Where the grid's centre is along the heading from the base: > 0 looks ahead."""
+    offset_m: float = 0.0
+    """Subtracted from base height minus terrain height, so flat ground at nominal height reads ~0."""
+    ray_start_m: float = 0.5
+    """Rays start this far above the base and go straight down."""
+    max_range_m: float = 2.0
+    """A ray that meets nothing within this length leaves its point unknown (mask 0): a deep gap."""
+    noise_m: float = 0.0
+    """Training: half-width of uniform noise on each known point's height, per step."""
+    dropout: float = 0.0
+    """Training: probability that a point is unknown at a step (its mask 0, its height `fill_m`)."""
+    latency_steps: list[int] = field(default_factory=lambda: [0, 0])
+    """Training: [lo, hi] control steps the map lags the robot, drawn per episode."""
+    drift_xy_m: float = 0.0
+    """Training: half-width of a per-episode horizontal offset of the whole map (a drifting pose
+    estimate places the map wrongly under the robot)."""
+    drift_z_m: float = 0.0
+    """Training: half-width of a per-episode vertical offset of the whole map."""
+    fill_m: float = 0.0
+    """The height value of an unknown point (read it with the mask)."""
+
+    def __post_init__(self) -> None:
+        where = "task.height_map"
+        for key in ("size_x_m", "size_y_m", "resolution_m", "ray_start_m", "max_range_m"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"{where}.{key} must be > 0, not {getattr(self, key)}")
+        for key in ("noise_m", "drift_xy_m", "drift_z_m"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"{where}.{key} must be >= 0, not {getattr(self, key)}")
+        if min(self.size_x_m, self.size_y_m) < self.resolution_m:
+            raise ValueError(
+                f"{where}: the grid ({self.size_x_m} x {self.size_y_m} m) is finer than one cell"
+            )
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"{where}.dropout must be in [0, 1), not {self.dropout}")
+        lo_hi = list(self.latency_steps)
+        if len(lo_hi) != 2 or not 0 <= lo_hi[0] <= lo_hi[1]:
+            raise ValueError(f"{where}.latency_steps must be [lo, hi] with 0 <= lo <= hi, not {lo_hi}")
+        if self.max_range_m <= self.ray_start_m:
+            raise ValueError(
+                f"{where}.max_range_m ({self.max_range_m}) must exceed ray_start_m ({self.ray_start_m})"
+            )
+
+
+@dataclass
 class TaskConfig:
     """What every task family shares: its class, observations, weighted reward terms, episodes and
     randomisation. Each family extends it with its own typed schema (`VelocityTaskConfig`,
@@ -234,6 +291,8 @@ class TaskConfig:
     """For the gait clock (`gait_phase` observation, `gait_contact` reward): one full stride."""
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     height_scan: HeightScanConfig = field(default_factory=HeightScanConfig)
+    height_map: HeightMapConfig = field(default_factory=HeightMapConfig)
+    """The deployable elevation map's grid and errors (read only by tasks whose groups use it)."""
     history_length: int = 1
     """Old form of `observations.policy.history_length`: moved there when the config is typed."""
     estimator_obs: list[ObsTerm] = field(default_factory=list)

@@ -63,9 +63,11 @@ def tracker(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_shared_term_is_covered_by_a_lockstep_test() -> None:
+    from test_height_map import MAP_LOCKSTEP_TERMS
     from test_motion_window import WINDOW_LOCKSTEP_TERMS
 
-    assert set(TERMS) <= set(TRACKER_TERMS) | VELOCITY_LOCKSTEP_TERMS | WINDOW_LOCKSTEP_TERMS
+    covered = set(TRACKER_TERMS) | VELOCITY_LOCKSTEP_TERMS | WINDOW_LOCKSTEP_TERMS | MAP_LOCKSTEP_TERMS
+    assert set(TERMS) <= covered
 
 
 @pytest.mark.slow

@@ -49,10 +49,11 @@ FIELD_SINCE = {
     "success": 5,
 }
 """The version that added each field with a default; a file of that version or later must carry it."""
-OPTIONAL_FIELDS = ("backward", "prompts")
-"""Fields added to v5 later (with the FB export and its `prompt` command kind): written by every
-export since, read as {} where absent (earlier v5 files); readers that predate them ignore the keys
-and refuse the `prompt` kind as unknown."""
+OPTIONAL_FIELDS = ("backward", "prompts", "height_map")
+"""Fields added to v5 later (with the FB export and its `prompt` command kind; the elevation map):
+written by every export since, read as {} where absent (earlier v5 files); readers that predate them
+ignore the keys (and refuse the `prompt` kind, or the map terms, as unknown)."""
+HEIGHT_MAP_KEYS = ("points", "shape", "offset_m", "ray_start_m", "max_range_m", "fill_m")
 HELD_JOINTS_MODES = ("welded", "servoed")
 """How training held the `held_joints`: welded at `target_pos` (no dofs), or servoed there by PD."""
 RESET_KEYS = ("base_yaw_rad", "joint_pos_noise_rad", "base_vel_noise")
@@ -123,6 +124,11 @@ class Contract:
     """A `prompt` policy's backward map B, a second ONNX file: {file (beside the policy), observation
     (its input terms, as `observation`'s), hand_sites (only where a term reads them: [{name, body,
     offset}])}; {} for other kinds. (v5, optional.)"""
+    height_map: dict = field(default_factory=dict)
+    """The elevation map that the `height_map` and `height_map_mask` terms read: {points: [[x, y] in
+    the base's yaw frame, row by row], shape: [H, W], offset_m, ray_start_m, max_range_m, fill_m}
+    (`legged_rl/terms/height_map.py` says what each ray measures); {} for a policy without the map.
+    (v5, optional.)"""
     prompts: dict = field(default_factory=dict)
     """A `prompt` policy's prompts by name: {kind: "reward" | "goal" | "motion", z: [d floats] ([[d
     floats] x T] for motion), source: {...}, reward: {function, params} (reward prompts only),
@@ -220,6 +226,7 @@ class Contract:
             "a finite number > 0",
         )
         validate_privileged(self.privileged)
+        validate_height_map(self.height_map, [t["name"] for t in self.observation])
         schema = validate_command(self.command)
         if self.held_joints_mode not in (*HELD_JOINTS_MODES, ""):
             raise ContractError(
@@ -278,6 +285,37 @@ def validate_privileged(block: object) -> None:
         points,
         "a list of [x, y] finite numbers",
     )
+
+
+def validate_height_map(block: object, observed: list[str]) -> None:
+    """{} (no map term observed) or HEIGHT_MAP_KEYS: H x W points [x, y], ray lengths > 0."""
+    reads = sorted({"height_map", "height_map_mask"} & set(observed))
+    if block == {}:
+        if reads:
+            raise ContractError(f"contract observes {reads} but has no 'height_map' block")
+        return
+    if not isinstance(block, dict) or set(block) != set(HEIGHT_MAP_KEYS):
+        raise ContractError(
+            f"contract 'height_map' is {short(block)}; it must be {{}} or have {HEIGHT_MAP_KEYS}"
+        )
+    size = block["shape"]
+    require(
+        isinstance(size, list) and len(size) == 2 and all(is_int(v) and v >= 1 for v in size),
+        "height_map.shape",
+        size,
+        "[H, W] whole numbers >= 1",
+    )
+    points = block["points"]
+    require(
+        matrix_shape(points) == (size[0] * size[1], 2),
+        "height_map.points",
+        points,
+        f"{size[0] * size[1]} [x, y] finite numbers (H x W)",
+    )
+    for key in ("offset_m", "fill_m"):
+        require(is_number(block[key]), f"height_map.{key}", block[key], "a finite number")
+    for key in ("ray_start_m", "max_range_m"):
+        require(is_number(block[key]) and block[key] > 0, f"height_map.{key}", block[key], "a number > 0")
 
 
 def validate_reset(block: object) -> None:

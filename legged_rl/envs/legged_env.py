@@ -21,6 +21,7 @@ from legged_rl.config import ObsGroup, ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import CommandTerm
+from legged_rl.envs.height_map import MAP_TERMS, HeightMapSensor
 from legged_rl.envs.history import ObservationHistory
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
@@ -119,6 +120,11 @@ class LeggedEnv(VecEnv):
 
         self.height_scan_points = scan_grid(self.task_cfg.height_scan)
         """(P, 2) height-scan sample points in the base's yaw frame."""
+        self.physics_version = 0
+        """Counts the changes of the physics state (`_refresh_views`)."""
+        reads_map = any(t.name in MAP_TERMS for g in self.observation_groups.values() for t in g.terms)
+        self.height_map = HeightMapSensor(self.task_cfg.height_map, self, active=reads_map)
+        """The elevation map's rays and its training errors (`legged_rl/envs/height_map.py`)."""
 
         self._check_obs_terms()
         # The config's reward and termination terms (`legged_rl.terms.registry`), built for this env;
@@ -251,6 +257,23 @@ class LeggedEnv(VecEnv):
     def base_pos(self) -> torch.Tensor:
         return self.qpos[:, self.root_qpos : self.root_qpos + 3]
 
+    # The elevation map's rays as the shared `height_map` terms read them (noise-free).
+    @property
+    def map_surface_z(self) -> torch.Tensor:
+        return self.height_map.cast()[0]
+
+    @property
+    def map_hit(self) -> torch.Tensor:
+        return self.height_map.cast()[1]
+
+    @property
+    def map_offset_m(self) -> float:
+        return self.task_cfg.height_map.offset_m
+
+    @property
+    def map_fill_m(self) -> float:
+        return self.task_cfg.height_map.fill_m
+
     @property
     def foot_contact(self) -> torch.Tensor:
         """(num_envs, feet) bool: the foot body presses on something (normal force over the threshold)."""
@@ -343,7 +366,8 @@ class LeggedEnv(VecEnv):
         self.ctrl[:, self.act_idx] = self.default_joint_pos + self.action_scale * applied
         self.backend.set_ctrl(self.ctrl.numpy())
         self.backend.step(self.robot_cfg.decimation)
-        self.views.refresh()
+        self._refresh_views()
+        self.height_map.update()
         self.episode_length_buf += 1
 
         exploded = self._exploded()
@@ -426,7 +450,10 @@ class LeggedEnv(VecEnv):
         terms_by_name = self.observation_terms
         parts = []
         for term in terms:
-            value = terms_by_name[term.name](self)
+            if noise and term.name in MAP_TERMS:  # the map as the robot reads it: lag, drift, dropout
+                value = self.height_map.reading(term.name)
+            else:
+                value = terms_by_name[term.name](self)
             if noise and term.noise > 0:
                 u = torch.rand(value.shape, generator=self.generator, dtype=torch.float64)
                 value = value + (2.0 * u - 1.0) * term.noise
@@ -449,6 +476,12 @@ class LeggedEnv(VecEnv):
         start = torch.as_tensor([int(self.model.sensor(name).adr[0]) for name in names], dtype=torch.long)
         return start if dim == 1 else start[:, None] + torch.arange(dim)
 
+    def _refresh_views(self) -> None:
+        """The physics state changed (a step, a push, a reset): re-read it, and count the change so
+        that what is computed from it once per state (the elevation map's rays) is cast again."""
+        self.views.refresh()
+        self.physics_version += 1
+
     def _push(self, ids: torch.Tensor) -> None:
         """Kick the base's planar velocity (world frame) of envs `ids`."""
         if len(ids) == 0:
@@ -456,7 +489,7 @@ class LeggedEnv(VecEnv):
         qvel = self.qvel[ids].clone()
         qvel[:, self.root_dof : self.root_dof + 2] += self.pushes.kick(len(ids))
         self.backend.set_qvel(ids.numpy(), qvel.numpy())
-        self.views.refresh()
+        self._refresh_views()
 
     def _exploded(self) -> torch.Tensor:
         """Envs MuJoCo warned about this step, or whose state is not finite or absurdly fast."""
@@ -519,6 +552,7 @@ class LeggedEnv(VecEnv):
         qpos, qvel = state if state is not None else self.default_reset_state(ids)
         self.reset_to_state(ids, qpos, qvel)
         self.commands.reset(ids)
+        self.height_map.reset(ids)
 
     def default_reset_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(qpos, qvel) of the default pose at a random heading, with small joint and velocity noise."""
@@ -545,7 +579,7 @@ class LeggedEnv(VecEnv):
         """Put envs `ids` in physics state (qpos, qvel), (len(ids), nq) and (len(ids), nv), and start
         their episodes there: motor targets at the default pose, buffers and reward terms reset."""
         self.backend.reset_to(ids.numpy(), qpos.numpy(), qvel.numpy())
-        self.views.refresh()
+        self._refresh_views()
         self.ctrl[ids.unsqueeze(1), self.act_idx] = self.default_joint_pos
         self.action_delay.reset(ids)
         self.pushes.reset(ids)

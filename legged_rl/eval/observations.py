@@ -120,6 +120,11 @@ class RobotState:
     flat at 0)."""
     hand_pos: np.ndarray | None = None
     """(H, 3) world positions of the contract's `backward.hand_sites`, m (None where it has none)."""
+    # The elevation map's rays (`eval/height_map.py`), for a policy whose contract has a `height_map`.
+    map_surface_z: np.ndarray | None = None
+    map_hit: np.ndarray | None = None
+    map_offset_m: float = 0.0
+    map_fill_m: float = 0.0
 
     @property
     def base_quat(self) -> np.ndarray:

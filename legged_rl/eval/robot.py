@@ -17,6 +17,7 @@ from legged_rl.contract.kinds import kind_schema
 from legged_rl.contract.rules import ContractError
 from legged_rl.contract.schema import Contract
 from legged_rl.eval import observations as eval_obs
+from legged_rl.eval.height_map import MapCaster
 from legged_rl.eval.perturbation import Perturbation
 from legged_rl.sim.model import (
     PACKAGE_SCHEME,
@@ -105,6 +106,7 @@ class Robot:
             raise ModelError(f"{self.model_path} lacks a hand site's body of {hands}")
         self.hand_offsets = np.array([s["offset"] for s in sites], dtype=np.float64).reshape(-1, 3)
         """(H, 3) each hand site's position in its body's frame (the training model's)."""
+        self.map_caster = MapCaster(self.model, c.height_map) if c.height_map else None
         self._check_term_sizes()
 
     def _check_term_sizes(self) -> None:
@@ -155,7 +157,23 @@ class Robot:
             ground_height=self.ground_height,
             hand_pos=self.hand_positions() if len(self.hand_body_ids) else None,
             **self._privileged_state(),
+            **self._map_state(),
         )
+
+    def _map_state(self) -> dict:
+        """The elevation map's rays cast on this model now (`eval/height_map.py`), for a map policy."""
+        if self.map_caster is None:
+            return {}
+        block, r = self.contract.height_map, self.root_qpos
+        surface, hit = self.map_caster.cast(
+            self.data, self.data.qpos[r : r + 3], self.data.qpos[r + 3 : r + 7]
+        )
+        return {
+            "map_surface_z": surface,
+            "map_hit": hit,
+            "map_offset_m": block["offset_m"],
+            "map_fill_m": block["fill_m"],
+        }
 
     def hand_positions(self) -> np.ndarray:
         """(H, 3) world positions of the contract's hand sites: body position + body rotation @ offset

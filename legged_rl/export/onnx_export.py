@@ -30,6 +30,7 @@ from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError, one_line
+from legged_rl.terms.height_map import grid_shape
 from legged_rl.train import latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
@@ -85,6 +86,7 @@ def build_contract(cfg: TrainConfig, env: LeggedEnv) -> Contract:
         if _outputs_estimates(cfg)
         else [],
         privileged=privileged_info(cfg, env) if task.privileged_policy else {},
+        height_map=height_map_block(cfg, env),
         held_joints_mode="welded" if robot.lock_held_joints else "servoed",
         action_latency_steps=[int(k) for k in task.randomization.action_latency_steps],
         reset=reset_block(cfg, env),
@@ -124,6 +126,23 @@ def success_protocol(cfg: TrainConfig, env: LeggedEnv) -> dict:
             f"task.success_command_ranges has {sorted(ranges)}; it must give exactly {list(VELOCITY_AXES)}"
         )
     return success_block(ranges)
+
+
+def height_map_block(cfg: TrainConfig, env: LeggedEnv) -> dict:
+    """The elevation map's geometry, so an evaluator casts the same rays (`legged_rl/terms/height_map.py`);
+    {} when the policy reads no map term. Training's map errors are not in it: the evaluator measures
+    the map as it is."""
+    if not {"height_map", "height_map_mask"} & {t.name for t in cfg.task.group_terms("policy")}:
+        return {}
+    m = cfg.task.height_map
+    return {
+        "points": env.height_map.points.tolist(),
+        "shape": list(grid_shape(m.size_x_m, m.size_y_m, m.resolution_m)),
+        "offset_m": m.offset_m,
+        "ray_start_m": m.ray_start_m,
+        "max_range_m": m.max_range_m,
+        "fill_m": m.fill_m,
+    }
 
 
 def privileged_info(cfg: TrainConfig, env: LeggedEnv) -> dict:

@@ -10,7 +10,9 @@ State attributes a term may read:
   joint_pos, joint_vel, default_joint_pos, last_action (..., J);  episode_time_s (...,);
   gait_period_s (float);  velocity_command (..., 3) for velocity tasks;
   motion: the motion reference for trackers, with ref_joint_pos, ref_joint_vel (..., J),
-  ref_anchor_pos_w (..., 3), ref_anchor_quat_w (..., 4), robot_anchor_pos_w, robot_anchor_quat_w.
+  ref_anchor_pos_w (..., 3), ref_anchor_quat_w (..., 4), robot_anchor_pos_w, robot_anchor_quat_w;
+  base_pos (..., 3) world, map_surface_z and map_hit (..., P), map_offset_m, map_fill_m: the
+  elevation map's rays (`legged_rl/terms/height_map.py`).
 
 A task family adds a deployable term here with `@observation_term(kind)`: the env, the exporter,
 the evaluator and the lockstep test all find it through `TERMS`.
@@ -24,6 +26,7 @@ from typing import Any
 
 from array_api_compat import array_namespace
 
+from legged_rl.terms.height_map import map_heights
 from legged_rl.terms.quat import (  # noqa: F401  (re-exported: the evaluator's motion terms use them)
     gravity_in_body,
     quat_conjugate,
@@ -170,3 +173,22 @@ def motion_window_anchor_pos_b(s):
     m = s.motion
     offset = m.window_anchor_pos_w - m.robot_anchor_pos_w[..., None, :]
     return _frames_flat(rotate_inverse(m.robot_anchor_quat_w[..., None, :], offset))
+
+
+# ----- exteroceptive: the elevation map (legged_rl/terms/height_map.py says what it measures) -----
+# The state gives the map's rays as cast: map_surface_z and map_hit (..., P), base_pos (..., 3),
+# map_offset_m and map_fill_m (floats).
+
+
+@observation_term("exteroceptive")
+def height_map(s):
+    """(..., P) the elevation map: base height minus the surface under each point minus the offset;
+    an unknown point (no surface within the ray's range, or dropped) reads the fill value."""
+    return map_heights(s.base_pos[..., 2], s.map_surface_z, s.map_hit, s.map_offset_m, s.map_fill_m)
+
+
+@observation_term("exteroceptive")
+def height_map_mask(s):
+    """(..., P) 1 where the elevation map knows the point, 0 where it is unknown."""
+    xp = array_namespace(s.map_surface_z)
+    return xp.astype(s.map_hit, s.map_surface_z.dtype)
