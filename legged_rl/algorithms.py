@@ -177,6 +177,15 @@ register(
 )
 register(
     Algorithm(
+        name="ppo_attention",
+        schema="legged_rl.algos.attention:AttentionAlgoConfig",
+        build_runner="legged_rl.train:ATTENTION_TRAINER",
+        checkpoint_keys=_ACTOR_CRITIC_CHECKPOINT,
+        export=PolicyExport(role="actor", model_config="legged_rl.train:attention_actor_config"),
+    )
+)
+register(
+    Algorithm(
         name="distillation",
         schema=AlgoConfig,
         build_runner="legged_rl.train:STUDENT_TRAINER",

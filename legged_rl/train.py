@@ -30,6 +30,7 @@ from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError, one_line
 from legged_rl.logging.progress import ProgressBar
 from legged_rl.run_lock import locked_run_folder
+from legged_rl.terms.height_map import grid_points, grid_shape
 
 CONFIG_FILE = "config.yaml"
 _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
@@ -69,6 +70,33 @@ def dreamwaq_actor_config(cfg: TrainConfig) -> dict:
         "latent_dim": e.latent_dim,
         "encoder_hidden_dims": list(e.encoder_hidden_dims),
         "decoder_hidden_dims": list(e.decoder_hidden_dims),
+    }
+
+
+def attention_actor_config(cfg: TrainConfig) -> dict:
+    """The attention map encoder's actor (legged_rl.models.attention_map): PPO's MLP head settings,
+    and the map's layout, which must be the policy group's last terms (`height_map`, then
+    optionally `height_map_mask`), one frame."""
+    names = [t.name for t in cfg.task.group_terms("policy")]
+    channels = (
+        2 if names[-2:] == ["height_map", "height_map_mask"] else 1 if names[-1:] == ["height_map"] else 0
+    )
+    if not channels or cfg.task.history_length_of("policy") != 1:
+        raise UserError(
+            f"algo={cfg.algo.name} needs a one-frame policy group ending with height_map[, height_map_mask];"
+            f" this one ends with {names[-2:]}"
+        )
+    m, a = cfg.task.height_map, cfg.algo
+    return {
+        **mlp_actor_config(cfg),
+        "class_name": "legged_rl.models.attention_map:AttentionMapActor",
+        "map_points": grid_points(m.size_x_m, m.size_y_m, m.resolution_m, m.center_x_m).tolist(),
+        "map_shape": list(grid_shape(m.size_x_m, m.size_y_m, m.resolution_m)),
+        "map_channels": channels,
+        "embed_dim": a.embed_dim,
+        "num_heads": a.num_heads,
+        "cnn_channels": list(a.cnn_channels),
+        "query_hidden_dims": list(a.query_hidden_dims),
     }
 
 
@@ -130,6 +158,11 @@ def dreamwaq_config(cfg: TrainConfig) -> dict:
         "estimator_learning_rate": e.learning_rate,
     }
     return ppo_config(cfg, algorithm=estimator, actor=dreamwaq_actor_config(cfg))
+
+
+def attention_config(cfg: TrainConfig) -> dict:
+    """PPO with the attention map encoder as its actor (legged_rl.algos.attention)."""
+    return ppo_config(cfg, actor=attention_actor_config(cfg))
 
 
 def amp_config(cfg: TrainConfig) -> dict:
@@ -441,6 +474,7 @@ class RslRlTrainer:
 
 PPO_TRAINER = RslRlTrainer(ppo_config)
 DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
+ATTENTION_TRAINER = RslRlTrainer(attention_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
 AMP_TRAINER = RslRlTrainer(amp_config, AMPRunner)
 FINETUNE_TRAINER = RslRlTrainer(ppo_bc_config, FinetuneRunner)

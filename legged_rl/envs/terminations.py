@@ -28,3 +28,12 @@ def fall(env: LeggedEnv) -> torch.Tensor:
     height = env.base_height_above_ground
     tilt = torch.acos(torch.clamp(-env.projected_gravity[:, 2], -1.0, 1.0))
     return (height < env.robot_cfg.min_base_height_m) | (tilt > env.robot_cfg.max_tilt_rad)
+
+
+@termination_term
+def stepped_into_gap(env: LeggedEnv, below_m: float = -0.07) -> torch.Tensor:
+    # A foot in a pit of the sparse terrains (stepping stones, beams, gaps: their solid tops are at
+    # 0 ± a few cm, their pits 1 m down). `fall` misses it: over a pit the ground under the base is
+    # the pit's floor. The default matches the track walk's step-off (legged_rl/eval/track.py:
+    # STEP_OFF_DEPTH_M below the lowest stone top); only for terrains whose tops are at 0.
+    return (env.foot_pos[..., 2] < below_m).any(dim=-1)

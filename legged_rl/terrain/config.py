@@ -68,6 +68,58 @@ class TerrainConfig:
     """Blocks: largest block height above or below 0 at difficulty 1."""
     block_size_m: float = 0.4
     """Blocks: side of each square block."""
+    gap_depth_m: float = 1.0
+    """Stepping stones, balance beams, gaps: depth of the pits below the solid tops (at 0). Over twice
+    the Go1-class quadruped's 0.43 m leg: a foot that misses cannot reach a bottom to push off, so a
+    miss is a fall (a track counts a body sunk into a pit as a step off, `legged_rl/eval/track.py`)."""
+    stone_max_side_m: float = 0.5
+    """Stepping stones: side of the square stones' flat tops at difficulty 0 (wider than the
+    Go1-class quadruped's 0.3 m stance: a stone holds both feet of a side, the gaps are cracks)."""
+    stone_min_side_m: float = 0.125
+    """Stepping stones: stone side at difficulty 1 (the 12 cm moonshot, a few foot diameters; with
+    the gap range below, 20 cm stones and 15 cm gaps come at difficulty 0.8)."""
+    stone_min_gap_m: float = 0.05
+    """Stepping stones: width of the pits between stones at difficulty 0 (a crack a 4.4 cm foot still
+    wedges into)."""
+    stone_max_gap_m: float = 0.175
+    """Stepping stones: pit width at difficulty 1 (stone + gap = 0.3 m, about one trotting stride)."""
+    stone_height_noise_m: float = 0.02
+    """Stepping stones: each stone's top is raised or sunk by a height uniform in +-this, whatever the
+    difficulty (a policy cannot count on one level; well under a swing's 5-10 cm foot lift)."""
+    beam_max_width_m: float = 0.6
+    """Balance beams: width of the beams' flat tops at difficulty 0 (wider than the quadruped's
+    0.3 m stance: it walks its normal gait)."""
+    beam_min_width_m: float = 0.15
+    """Balance beams: beam width at difficulty 1 (narrower than the stance: the feet must close in)."""
+    beam_spacing_m: float = 1.0
+    """Balance beams: distance between neighbouring parallel beams (one runs along the tile's centre
+    line, others every this far across it), so a robot that leaves the platform sideways of the
+    centre still meets one. Must exceed `beam_max_width_m` (pits between beams)."""
+    gap_min_width_m: float = 0.05
+    """Gaps: width of the transverse pits at difficulty 0 (a crack to step over)."""
+    gap_max_width_m: float = 0.4
+    """Gaps: pit width at difficulty 1 (longer than a walking stride: a leap)."""
+    gap_spacing_m: float = 0.6
+    """Gaps: length of the solid strips between two gaps, longer than the quadruped's 0.38 m from
+    front to hind feet so it can land with all four feet on one strip."""
+    hurdle_min_height_m: float = 0.02
+    """Hurdles: bar height at difficulty 0 (a bump)."""
+    hurdle_max_height_m: float = 0.2
+    """Hurdles: bar height at difficulty 1 (below the quadruped's trunk underside, about 0.22 m up,
+    so the trunk clears a bar that the feet step over)."""
+    hurdle_thickness_m: float = 0.05
+    """Hurdles: length of each bar's flat top along the walk (a thin bar, not a step to stand on)."""
+    hurdle_spacing_m: float = 0.7
+    """Hurdles: distance between neighbouring bars, leaving room for all four feet (0.38 m from front
+    to hind) between two bars."""
+    high_step_min_height_m: float = 0.05
+    """High steps: step height at difficulty 0."""
+    high_step_max_height_m: float = 0.3
+    """High steps: step height at difficulty 1 (above the hardest stair's 0.2 m and the quadruped's
+    trunk underside: it must climb, not step)."""
+    high_step_depth_m: float = 1.0
+    """High steps: length of the plateau's flat top along the walk, room for all four feet before
+    the step down (shortened where a tile is too small to hold it)."""
     curriculum: bool = True
     """Move each env up or down the difficulty rows by how far it walked; off: random rows, fixed."""
     max_init_level: int = 5

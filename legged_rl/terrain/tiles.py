@@ -10,6 +10,20 @@ point: a flat square platform `cfg.platform_size_m` wide surrounds it on every t
 Pyramid types (slopes, stairs) are 0 at the tile's edge and rise (`*_up`) or sink (`*_down`) toward
 the platform, so neighbouring tiles meet at height 0; rough ground and blocks scatter around 0.
 
+Sparse types (stepping stones, balance beams, gaps, hurdles, high steps) stand on solid ground at 0;
+stones, beams and gaps sink everything else into pits `cfg.gap_depth_m` deep (too deep to stand in:
+a foot in one is a step off). Their features repeat outward from the platform in whole periods; a
+period that the tile's edge would cut is solid ground at 0, and so is the edge vertex, so tiles meet
+on solid ground and no gap is wider than its difficulty's (beams instead run to the tile's edge,
+where the next tile's beam goes on). Gaps, hurdles and high steps vary along x only (transverse to
+a track's walk along +x), mirrored about the platform; beams run along x.
+
+Sizes are of what a foot meets, rounded to whole vertex spacings h = `cfg.horizontal_scale_m`: a
+solid top L long spans round(L / h) spacings, so it has round(L / h) + 1 vertices; a pit opening G
+wide runs round(G / h) spacings from the last solid vertex to the next, so it has one vertex fewer
+than that (at least 1: an opening of at least 2 h). A pit's wall slopes over one spacing, so a fine
+scale (0.025 m) keeps stones and gaps of a few centimetres true to size.
+
 numpy only: the sim2sim evaluator builds tracks from these without torch.
 """
 
@@ -197,6 +211,247 @@ def blocks(
     return heights
 
 
+# ----- sparse types --------------------------------------------------------------------------------
+
+
+def _top_vertices(length_m: float, cfg: TerrainConfig) -> int:
+    """Vertices of a solid feature whose flat top is `length_m` long: round(length / h) spacings, so
+    one vertex more (a top that rounds to 0 is one vertex: a ridge)."""
+    return round(length_m / cfg.horizontal_scale_m) + 1
+
+
+def _opening_vertices(length_m: float, cfg: TerrainConfig) -> int:
+    """Pit vertices of a gap `length_m` wide where a foot meets it: the opening runs from the last solid
+    vertex to the next, round(length / h) spacings, so one vertex fewer (at least 1)."""
+    return max(1, round(length_m / cfg.horizontal_scale_m) - 1)
+
+
+def _spacings_m(count: int, cfg: TerrainConfig) -> float:
+    """`count` vertex spacings in metres, to the nanometre (a report says 0.6, not 0.6000000000000001)."""
+    return round(count * cfg.horizontal_scale_m, 9)
+
+
+def _check_positive(cfg: TerrainConfig, *names: str) -> None:
+    for name in names:
+        value = getattr(cfg, name)
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a finite number > 0, got {value}")
+
+
+def _check_range(cfg: TerrainConfig, low: str, high: str, zero_ok: bool = False) -> None:
+    """`low <= high`, both finite and > 0 (>= 0 with `zero_ok`): difficulty then only makes it harder."""
+    lo, hi = getattr(cfg, low), getattr(cfg, high)
+    if not (np.isfinite(lo) and np.isfinite(hi) and (lo >= 0 if zero_ok else lo > 0) and lo <= hi):
+        bound = "0 <=" if zero_ok else "0 <"
+        raise ValueError(f"{low} ({lo}) and {high} ({hi}) must be finite with {bound} {low} <= {high}")
+
+
+def _sides(n: int, half: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each of `n` vertices along x: how many vertices it lies past the platform's edge on its side
+    (negative under the platform, half-width `half` around vertex n // 2), and how many before the
+    tile's edge vertex on that side (0 at the edge)."""
+    i = np.arange(n)
+    c = n // 2
+    return np.abs(i - c) - half - 1, np.where(i >= c, n - 1 - i, i)
+
+
+def _mirrored(n: int, half: int, period: int) -> tuple[np.ndarray, np.ndarray]:
+    """(phase, whole) of `n` vertices in a pattern repeating every `period` vertices outward from both
+    edges of the platform, so +x and -x mirror: the vertex's place in its period (0 first, next to
+    the platform side), and whether that period ends before the tile's edge vertex (False under the
+    platform)."""
+    past, to_edge = _sides(n, half)
+    phase = np.maximum(past, 0) % period
+    return phase, (past >= 0) & (phase + to_edge >= period)
+
+
+def _lattice(n: int, first: int, period: int) -> tuple[np.ndarray, np.ndarray]:
+    """(phase, whole) of `n` vertices in a pattern repeating every `period` vertices from vertex `first`,
+    both ways: the vertex's place in its period, and whether that period lies whole inside vertices
+    1 .. n - 2 (short of the tile's edge vertices)."""
+    i = np.arange(n)
+    phase = (i - first) % period
+    start = i - phase
+    return phase, (start >= 1) & (start + period <= n - 1)
+
+
+def stone_side_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Side of the stepping stones' flat tops as built: the difficulty's side (shrinking linearly from
+    `stone_max_side_m` to `stone_min_side_m`), rounded to whole vertex spacings."""
+    side = _lerp(cfg.stone_max_side_m, cfg.stone_min_side_m, _check_difficulty(difficulty))
+    return _spacings_m(_top_vertices(side, cfg) - 1, cfg)
+
+
+def stone_gap_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Width of the pits between stepping stones as built (growing from `stone_min_gap_m` to
+    `stone_max_gap_m`), rounded to whole vertex spacings, at least 2."""
+    gap = _lerp(cfg.stone_min_gap_m, cfg.stone_max_gap_m, _check_difficulty(difficulty))
+    return _spacings_m(_opening_vertices(gap, cfg) + 1, cfg)
+
+
+def beam_width_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Width of the balance beams' flat tops as built (shrinking from `beam_max_width_m` to
+    `beam_min_width_m`), rounded to whole vertex spacings."""
+    width = _lerp(cfg.beam_max_width_m, cfg.beam_min_width_m, _check_difficulty(difficulty))
+    return _spacings_m(_top_vertices(width, cfg) - 1, cfg)
+
+
+def gap_width_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Width of the transverse gaps as built (growing from `gap_min_width_m` to `gap_max_width_m`),
+    rounded to whole vertex spacings, at least 2."""
+    width = _lerp(cfg.gap_min_width_m, cfg.gap_max_width_m, _check_difficulty(difficulty))
+    return _spacings_m(_opening_vertices(width, cfg) + 1, cfg)
+
+
+def hurdle_height_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Bar height, rounded to the vertical scale (every bar's top exactly level; to the nanometre, so
+    a report says 0.175, not 0.17500000000000002)."""
+    h = _lerp(cfg.hurdle_min_height_m, cfg.hurdle_max_height_m, _check_difficulty(difficulty))
+    return round(float(_quantise(np.asarray(h), cfg)), 9)
+
+
+def high_step_height_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Height of the step up onto the plateau, rounded to the vertical scale (and the nanometre)."""
+    h = _lerp(cfg.high_step_min_height_m, cfg.high_step_max_height_m, _check_difficulty(difficulty))
+    return round(float(_quantise(np.asarray(h), cfg)), 9)
+
+
+def _pit_depth_m(cfg: TerrainConfig) -> float:
+    _check_positive(cfg, "gap_depth_m")
+    return float(_quantise(np.asarray(-cfg.gap_depth_m), cfg))
+
+
+def stepping_stones(
+    difficulty: float, rng: np.random.Generator, cells: int | tuple[int, int], cfg: TerrainConfig
+) -> np.ndarray:
+    """Square stones on a regular grid over pits: stone side `stone_side_m` and gap `stone_gap_m` (the
+    stones shrink and the gaps widen with difficulty), each stone's top raised or sunk by a height
+    uniform in +-`stone_height_noise_m`.
+
+    The grid is fixed by the tile's shape and the difficulty, the noise by the rng. Along x a gap
+    starts right past the platform's +x edge (a walk along +x meets gap, stone, gap, ...; the grid
+    goes on under and past the platform, so a walk along -x may meet a part stone or a part gap
+    first, never a wider gap). Along y a gap runs on the centre line, so a robot walking it has a row
+    of stones under each side's feet. Stones that the tile's edge would cut merge into the solid
+    ground at 0 along the edge.
+    """
+    shape = _shape(cells)
+    nx, ny = shape
+    _check_range(cfg, "stone_min_side_m", "stone_max_side_m")
+    _check_range(cfg, "stone_min_gap_m", "stone_max_gap_m")
+    depth = _pit_depth_m(cfg)
+    noise = cfg.stone_height_noise_m
+    if not (np.isfinite(noise) and 0 <= noise < cfg.gap_depth_m):
+        raise ValueError(f"stone_height_noise_m must be in [0, gap_depth_m), got {noise}")
+    gap = _opening_vertices(stone_gap_m(difficulty, cfg), cfg)
+    period = _top_vertices(stone_side_m(difficulty, cfg), cfg) + gap
+    x0 = nx // 2 + platform_half_cells(shape, cfg) + 1
+    y0 = ny // 2 - gap // 2
+    phase_x, whole_x = _lattice(nx, x0, period)
+    phase_y, whole_y = _lattice(ny, y0, period)
+    inside = whole_x[:, None] & whole_y[None, :]
+    pit = inside & ((phase_x < gap)[:, None] | (phase_y < gap)[None, :])
+    stone_x = (np.arange(nx) - x0) // period
+    stone_y = (np.arange(ny) - y0) // period
+    stone_x, stone_y = stone_x - stone_x.min(), stone_y - stone_y.min()
+    unit = rng.uniform(-1.0, 1.0, size=(stone_x.max() + 1, stone_y.max() + 1))
+    tops = np.where(inside, noise * unit[stone_x][:, stone_y], 0.0)
+    heights = _quantise(np.where(pit, depth, tops), cfg)
+    heights[platform_mask(shape, cfg)] = 0.0
+    return heights
+
+
+def balance_beams(
+    difficulty: float, rng: np.random.Generator, cells: int | tuple[int, int], cfg: TerrainConfig
+) -> np.ndarray:
+    """Beams along x, `beam_width_m` wide (narrowing with difficulty), over pits: one on the tile's
+    centre line (off it by half a spacing when its vertex count is even), more every
+    `beam_spacing_m` across, as many as fit whole. They run the tile's whole length, so on a track
+    each joins the next tile's beam (which may be narrower)."""
+    shape = _shape(cells)
+    _, ny = shape
+    _check_range(cfg, "beam_min_width_m", "beam_max_width_m")
+    _check_positive(cfg, "beam_spacing_m")
+    if cfg.beam_spacing_m <= cfg.beam_max_width_m:
+        raise ValueError(
+            f"beam_spacing_m ({cfg.beam_spacing_m}) must exceed beam_max_width_m ({cfg.beam_max_width_m})"
+        )
+    depth = _pit_depth_m(cfg)
+    width = _top_vertices(beam_width_m(difficulty, cfg), cfg)
+    spacing = _cells_of(cfg.beam_spacing_m, cfg)
+    iy = np.arange(ny)
+    phase = (iy - (ny // 2 - width // 2)) % spacing
+    start = iy - phase
+    beam = (phase < width) & (start >= 0) & (start + width <= ny)
+    heights = np.broadcast_to(np.where(beam, 0.0, depth)[None, :], shape).copy()
+    heights[platform_mask(shape, cfg)] = 0.0
+    return heights
+
+
+def gaps(
+    difficulty: float, rng: np.random.Generator, cells: int | tuple[int, int], cfg: TerrainConfig
+) -> np.ndarray:
+    """Solid ground crossed by pits along y, `gap_width_m` wide (widening with difficulty), with solid
+    strips `gap_spacing_m` long between them: outward from each edge of the platform, gap, strip,
+    gap, strip, ... (a walk along +x or -x lands on a strip after every gap)."""
+    shape = _shape(cells)
+    nx, _ = shape
+    _check_range(cfg, "gap_min_width_m", "gap_max_width_m")
+    _check_positive(cfg, "gap_spacing_m")
+    depth = _pit_depth_m(cfg)
+    gap = _opening_vertices(gap_width_m(difficulty, cfg), cfg)
+    phase, whole = _mirrored(nx, platform_half_cells(shape, cfg), gap + _top_vertices(cfg.gap_spacing_m, cfg))
+    pit = whole & (phase < gap)
+    return np.broadcast_to(np.where(pit, depth, 0.0)[:, None], shape).copy()
+
+
+def hurdles(
+    difficulty: float, rng: np.random.Generator, cells: int | tuple[int, int], cfg: TerrainConfig
+) -> np.ndarray:
+    """Flat ground with bars along y, `hurdle_height_m` high (rising with difficulty) with a flat top
+    `hurdle_thickness_m` long: outward from each edge of the platform a run-up, then a bar, every
+    `hurdle_spacing_m` (bar to bar)."""
+    shape = _shape(cells)
+    nx, _ = shape
+    _check_range(cfg, "hurdle_min_height_m", "hurdle_max_height_m", zero_ok=True)
+    _check_positive(cfg, "hurdle_spacing_m")
+    if not (np.isfinite(cfg.hurdle_thickness_m) and cfg.hurdle_thickness_m >= 0):
+        raise ValueError(f"hurdle_thickness_m must be a finite number >= 0, got {cfg.hurdle_thickness_m}")
+    bar = _top_vertices(cfg.hurdle_thickness_m, cfg)
+    period = _cells_of(cfg.hurdle_spacing_m, cfg)
+    if bar >= period:
+        raise ValueError(
+            f"hurdle_spacing_m ({cfg.hurdle_spacing_m}) must leave room for a run-up between bars "
+            f"{cfg.hurdle_thickness_m} m thick"
+        )
+    phase, whole = _mirrored(nx, platform_half_cells(shape, cfg), period)
+    on_bar = whole & (phase >= period - bar)
+    return np.broadcast_to(np.where(on_bar, hurdle_height_m(difficulty, cfg), 0.0)[:, None], shape).copy()
+
+
+def high_steps(
+    difficulty: float, rng: np.random.Generator, cells: int | tuple[int, int], cfg: TerrainConfig
+) -> np.ndarray:
+    """A plateau along y on each side of the platform, `high_step_height_m` high (rising with
+    difficulty) with a flat top `high_step_depth_m` long: a walk along +x or -x steps up onto it and
+    down off it, like one large stair each way. It is centred between the platform and the tile's
+    edge, shortened where that leaves less than one flat vertex on either side of it."""
+    shape = _shape(cells)
+    nx, _ = shape
+    _check_range(cfg, "high_step_min_height_m", "high_step_max_height_m", zero_ok=True)
+    _check_positive(cfg, "high_step_depth_m")
+    past, to_edge = _sides(nx, platform_half_cells(shape, cfg))
+    room = past + to_edge  # vertices from the platform's edge to the tile's edge vertex (excluded)
+    depth = np.minimum(_top_vertices(cfg.high_step_depth_m, cfg), room - 2)
+    start = (room - depth) // 2
+    plateau = (depth >= 1) & (past >= start) & (past < start + depth)
+    return np.broadcast_to(np.where(plateau, high_step_height_m(difficulty, cfg), 0.0)[:, None], shape).copy()
+
+
+PIT_TYPES = frozenset({"stepping_stones", "balance_beams", "gaps"})
+"""The types with pits `gap_depth_m` deep: their solid ground is at 0 (stone tops within
++-`stone_height_noise_m`), nothing else of them lower."""
+
 TILE_FUNCTIONS: dict[str, TileFn] = {
     "flat": flat,
     "rough": rough,
@@ -205,5 +460,10 @@ TILE_FUNCTIONS: dict[str, TileFn] = {
     "stairs_up": stairs_up,
     "stairs_down": stairs_down,
     "blocks": blocks,
+    "stepping_stones": stepping_stones,
+    "balance_beams": balance_beams,
+    "gaps": gaps,
+    "hurdles": hurdles,
+    "high_steps": high_steps,
 }
 """Terrain type name -> its tile function."""

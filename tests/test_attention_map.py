@@ -1,0 +1,108 @@
+"""The attention map encoder (`legged_rl/models/attention_map.py`, algo=ppo_attention): shapes, weights
+that sum to 1, the one-query attention equal to torch's `nn.MultiheadAttention`, the export equal to
+the trained actor, the evaluator walking it over stepping stones with its own rays, a short
+fixed-seed training on stepping stones whose reward rises, and the one-line refusals."""
+
+from __future__ import annotations
+
+import numpy as np
+import onnxruntime as ort
+import pytest
+import torch
+
+from legged_rl.compose import compose_config
+from legged_rl.errors import UserError
+from legged_rl.eval.track import TrackSettings, walk_track
+from legged_rl.export.onnx_export import export_run
+from legged_rl.logging.mcap_log import read_run_scalars, run_segments
+from legged_rl.models.attention_map import MapAttentionEncoder, SingleQueryAttention
+from legged_rl.terms.height_map import grid_points
+from legged_rl.train import attention_actor_config, make_env, train
+
+
+def test_one_query_attention_is_torchs_multihead_attention() -> None:
+    torch.manual_seed(0)
+    mine, ref = SingleQueryAttention(64, 16), torch.nn.MultiheadAttention(64, 16, batch_first=True)
+    with torch.no_grad():
+        for p in mine.parameters():
+            p.normal_()  # biases too, so that their handling is checked
+        ref.in_proj_weight.copy_(mine.in_proj_weight)
+        ref.in_proj_bias.copy_(mine.in_proj_bias)
+        ref.out_proj.weight.copy_(mine.out_proj.weight)
+        ref.out_proj.bias.copy_(mine.out_proj.bias)
+    mine, ref = mine.double(), ref.double()  # in float64 the two orders of the sums agree to ~1e-12
+    query, tokens = torch.randn(7, 64, dtype=torch.float64), torch.randn(7, 30, 64, dtype=torch.float64)
+    out, weights = mine(query, tokens)
+    ref_out, ref_weights = ref(query[:, None], tokens, tokens, need_weights=True, average_attn_weights=True)
+    torch.testing.assert_close(out, ref_out[:, 0], rtol=0, atol=1e-9)
+    torch.testing.assert_close(weights, ref_weights[:, 0], rtol=0, atol=1e-12)
+
+
+def test_the_encoder_gives_one_feature_and_weights_over_the_map_that_sum_to_1() -> None:
+    points = torch.tensor(grid_points(0.96, 0.64, 0.08, 0.2))  # 13 x 9
+    encoder = MapAttentionEncoder(45, points, (13, 9), channels=2, embed_dim=64, num_heads=16)
+    feature, weights = encoder(torch.randn(5, 45), torch.randn(5, 2 * 117))
+    assert feature.shape == (5, 64) and weights.shape == (5, 117)
+    torch.testing.assert_close(weights.sum(-1), torch.ones(5))
+    assert encoder.tokens(torch.randn(5, 2 * 117)).shape == (5, 117, 64)
+    # A token's last three numbers are its point's x, y and the height channel there.
+    map_flat = torch.randn(2, 2 * 117)
+    tokens = encoder.tokens(map_flat)
+    torch.testing.assert_close(tokens[..., 61:63], points.float().expand(2, -1, -1))
+    torch.testing.assert_close(tokens[..., 63], map_flat[:, :117])
+
+
+SMALL = [
+    "task.height_map.size_x_m=0.48",
+    "task.height_map.size_y_m=0.32",
+    "task.height_map.resolution_m=0.16",
+]
+"""A 4 x 3 map: the tests' networks stay small."""
+
+
+@pytest.fixture(scope="module")
+def attention_run(tmp_path_factory: pytest.TempPathFactory):
+    run = tmp_path_factory.mktemp("attention") / "run"
+    overrides = ["task=attention_quadruped", "num_envs=64", "max_iterations=40", "seed=1", *SMALL]
+    train(compose_config([*overrides, "algo.save_interval=10", f"run_dir={run}", "progress=false"]))
+    return run
+
+
+@pytest.mark.slow
+def test_a_short_training_on_stepping_stones_raises_the_reward(attention_run) -> None:
+    """~60 s of PPO with the attention actor: it learns to stay up and to follow the command. (The
+    episode's summed reward falls meanwhile: longer episodes gather more of the penalties.)"""
+    curves = read_run_scalars(run_segments(attention_run))
+    tracking, length = curves["Episode_Reward/track_lin_vel_xy"], curves["Train/mean_episode_length"]
+    # Measured at this seed (2026-12-21): tracking term 0.010 -> 0.087, episode length 68 -> 307 steps.
+    assert _mean(tracking[-5:]) > 4.0 * tracking[0][1], tracking
+    assert _mean(length[-5:]) > 3.0 * length[0][1], length
+
+
+def _mean(points: list[tuple[int, float]]) -> float:
+    return float(np.mean([v for _, v in points]))
+
+
+@pytest.mark.slow
+def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attention_run) -> None:
+    # export_run checks the ONNX graph against the torch actor on the env's observations (1e-5).
+    policy = export_run(attention_run)
+    session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
+    assert [o.name for o in session.get_outputs()] == ["actions"]
+    # The evaluator builds the map with MuJoCo's rays on a stepping-stone track it made itself.
+    walk = walk_track(policy, None, "stepping_stones", TrackSettings(types=["stepping_stones"], num_tiles=2))
+    assert walk["terrain"] == "stepping_stones" and walk["distance_m"] != 0.0 and "stepped_off" in walk, walk
+
+
+def test_the_attention_actor_needs_the_map_at_the_end_of_the_policy_group() -> None:
+    cfg = compose_config(["task=attention_quadruped", "algo=ppo_attention", *SMALL])
+    assert attention_actor_config(cfg)["map_channels"] == 2
+    blind = compose_config(["task=velocity_rough_quadruped", "algo=ppo_attention"])
+    with pytest.raises(UserError, match="needs a one-frame policy group ending with height_map") as err:
+        attention_actor_config(blind)
+    assert "\n" not in str(err.value)
+    with pytest.raises(UserError, match="multiple of algo.num_heads") as err:
+        compose_config(["task=attention_quadruped", "algo.num_heads=5"])
+    assert "\n" not in str(err.value)
+    env = make_env(compose_config(["task=attention_quadruped", "num_envs=2", *SMALL]))
+    assert env.get_observations()["policy"].shape == (2, 45 + 2 * 12)
