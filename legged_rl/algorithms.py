@@ -177,15 +177,6 @@ register(
 )
 register(
     Algorithm(
-        name="ppo_attention",
-        schema="legged_rl.algos.attention:AttentionAlgoConfig",
-        build_runner="legged_rl.train:ATTENTION_TRAINER",
-        checkpoint_keys=_ACTOR_CRITIC_CHECKPOINT,
-        export=PolicyExport(role="actor", model_config="legged_rl.train:attention_actor_config"),
-    )
-)
-register(
-    Algorithm(
         name="distillation",
         schema=AlgoConfig,
         build_runner="legged_rl.train:STUDENT_TRAINER",
@@ -225,5 +216,16 @@ register(
         build_runner="legged_rl.algos.fb.runner:build_runner",
         checkpoint_keys=("agent", "iterations_done", "generator", "rollout_z"),
         exporter="legged_rl.export.fb_export:export_run",
+    )
+)
+
+# ----- PPO with the attention map encoder (legged_rl.algos.attention, legged_rl.models.attention_map) -----
+register(
+    Algorithm(
+        name="ppo_attention",
+        schema="legged_rl.algos.attention:AttentionAlgoConfig",
+        build_runner="legged_rl.train:ATTENTION_TRAINER",
+        checkpoint_keys=_ACTOR_CRITIC_CHECKPOINT,
+        export=PolicyExport(role="actor", model_config="legged_rl.train:attention_actor_config"),
     )
 )

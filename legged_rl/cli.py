@@ -70,7 +70,7 @@ def _run_eval(args: argparse.Namespace) -> None:
     if args.success:
         _eval_success(policy, out, args, perturbation)
         return
-    if args.track:
+    if args.track is not None:
         _eval_track(policy, out, args)
         return
     motions = args.motion or []
@@ -163,7 +163,7 @@ def _perturbation(args: argparse.Namespace):
 
     given = {k: getattr(args, k) for k in PERTURBATION_OPTIONS if getattr(args, k) is not None}
     flags = ", ".join("--" + k.replace("_", "-") for k in given)
-    if given and args.track:
+    if given and args.track is not None:
         raise UserError(f"--track walks the nominal robot; drop {flags}")
     if given and args.robustness:
         raise UserError(f"--robustness runs its own standard settings; drop {flags}")
@@ -223,13 +223,15 @@ def _eval_robustness(policy: Path, out: Path, args: argparse.Namespace) -> None:
 def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
     from legged_rl.eval.track import TrackSettings, evaluate_track
 
-    settings = TrackSettings(seed=args.seed, speed_mps=args.speed)
+    kinds = {"types": list(args.track)} if args.track else {}
+    settings = TrackSettings(seed=args.seed, speed_mps=args.speed, **kinds)
     report = evaluate_track(policy, out, _target_model(args), settings)
     for walk in report["tracks"]:
         passed = walk["difficulty_passed"]
         means = ", ".join(f"{k} {v:.3g}" for k, v in walk["passed_means"].items())
         shown = "none" if passed is None else f"{passed:.2f} ({means})"
-        where = f"{walk['outcome']} at x = {walk['distance_m']:.1f} m"
+        why = " (stepped off into a gap)" if walk.get("stepped_off") else ""
+        where = f"{walk['outcome']}{why} at x = {walk['distance_m']:.1f} m"
         print(f"{walk['terrain']:12s} passed difficulty {shown}; {where}")
     print(f"report: {out / 'track_report.json'}")
 
@@ -330,8 +332,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--track",
-        action="store_true",
-        help="walk seeded tracks of rising difficulty (rough, slopes, stairs, blocks) on the target model",
+        nargs="*",
+        metavar="KIND",
+        default=None,
+        help="walk seeded tracks of rising difficulty on the target model: the given terrain types"
+        " (e.g. stepping_stones balance_beams gaps hurdles high_steps), or without any, rough, slopes,"
+        " stairs and blocks",
     )
     p.add_argument(
         "--robustness",

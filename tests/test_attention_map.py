@@ -5,11 +5,14 @@ fixed-seed training on stepping stones whose reward rises, and the one-line refu
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import onnxruntime as ort
 import pytest
 import torch
 
+from legged_rl.cli import main
 from legged_rl.compose import compose_config
 from legged_rl.errors import UserError
 from legged_rl.eval.track import TrackSettings, walk_track
@@ -84,7 +87,7 @@ def _mean(points: list[tuple[int, float]]) -> float:
 
 
 @pytest.mark.slow
-def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attention_run) -> None:
+def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attention_run, capsys) -> None:
     # export_run checks the ONNX graph against the torch actor on the env's observations (1e-5).
     policy = export_run(attention_run)
     session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
@@ -92,6 +95,13 @@ def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attentio
     # The evaluator builds the map with MuJoCo's rays on a stepping-stone track it made itself.
     walk = walk_track(policy, None, "stepping_stones", TrackSettings(types=["stepping_stones"], num_tiles=2))
     assert walk["terrain"] == "stepping_stones" and walk["distance_m"] != 0.0 and "stepped_off" in walk, walk
+    # `legged-rl eval --track KIND ...` walks the kinds named; an unknown one is one line, exit 2.
+    out = attention_run / "track"
+    assert main(["eval", str(policy), "--track", "stepping_stones", "gaps", "--out", str(out)]) == 0
+    report = json.loads((out / "track_report.json").read_text())
+    assert [w["terrain"] for w in report["tracks"]] == ["stepping_stones", "gaps"]
+    assert main(["eval", str(policy), "--track", "lava", "--out", str(attention_run / "bad")]) == 2
+    assert "unknown track types ['lava']" in capsys.readouterr().err
 
 
 def test_the_attention_actor_needs_the_map_at_the_end_of_the_policy_group() -> None:

@@ -30,6 +30,8 @@ def _term_size(name: str, env: LeggedEnv) -> int:
         "base_height": 1,
         "gait_phase": 2,
         "height_scan": len(env.height_scan_points),
+        "height_map": len(env.height_map.points),
+        "height_map_mask": len(env.height_map.points),
         "friction_scale": 1,
         "added_mass": 1,
         "com_offset": 3,

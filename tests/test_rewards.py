@@ -221,6 +221,15 @@ def test_fall_is_a_low_or_tilted_base() -> None:
     assert bind_termination("fall", env)(env).tolist() == [False, True, True, False]
 
 
+def test_stepped_into_gap_is_a_foot_below_the_tops() -> None:
+    # Feet (2 per env) at heights: on a stone top, 2 cm into a crack, 8 cm into a pit, far down.
+    feet_z = T([[0.02, 0.0], [0.02, -0.02], [0.02, -0.08], [-0.5, -0.6]], dtype=F64)
+    env = _env(foot_pos=torch.stack([torch.zeros_like(feet_z), torch.zeros_like(feet_z), feet_z], dim=-1))
+    assert bind_termination("stepped_into_gap", env)(env).tolist() == [False, False, True, True]
+    deeper = bind_termination("stepped_into_gap", env, below_m=-0.1)
+    assert deeper(env).tolist() == [False, False, False, True]
+
+
 # ----- the registry: config lines, their checks, the modules that register -----
 def test_a_reward_line_is_a_weight_or_a_weight_with_params() -> None:
     choices = reward_choices(

@@ -31,7 +31,7 @@ def fall(env: LeggedEnv) -> torch.Tensor:
 
 
 @termination_term
-def stepped_into_gap(env: LeggedEnv, below_m: float = -0.07) -> torch.Tensor:
+def stepped_into_gap(env: LeggedEnv, *, below_m: float = -0.07) -> torch.Tensor:
     # A foot in a pit of the sparse terrains (stepping stones, beams, gaps: their solid tops are at
     # 0 ± a few cm, their pits 1 m down). `fall` misses it: over a pit the ground under the base is
     # the pit's floor. The default matches the track walk's step-off (legged_rl/eval/track.py:
