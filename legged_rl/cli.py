@@ -153,8 +153,13 @@ PERTURBATION_OPTIONS = {
     "payload_kg": "payload_kg",
     "kp_scale": "kp_scale",
     "latency_steps": "latency_steps",
+    "map_noise": "map_noise_m",
+    "map_dropout": "map_dropout",
+    "map_drift": "map_drift_m",
 }
 """The eval options that change the robot, and the `Perturbation` field each sets."""
+MAP_OPTIONS = ("map_noise", "map_dropout", "map_drift")
+"""Of those, the elevation map's errors: a track walk takes these too."""
 
 
 def _perturbation(args: argparse.Namespace):
@@ -163,8 +168,9 @@ def _perturbation(args: argparse.Namespace):
 
     given = {k: getattr(args, k) for k in PERTURBATION_OPTIONS if getattr(args, k) is not None}
     flags = ", ".join("--" + k.replace("_", "-") for k in given)
-    if given and args.track is not None:
-        raise UserError(f"--track walks the nominal robot; drop {flags}")
+    physics = ", ".join("--" + k.replace("_", "-") for k in given if k not in MAP_OPTIONS)
+    if physics and args.track is not None:
+        raise UserError(f"--track walks the nominal robot (its map's errors aside); drop {physics}")
     if given and args.robustness:
         raise UserError(f"--robustness runs its own standard settings; drop {flags}")
     return Perturbation(**{PERTURBATION_OPTIONS[k]: v for k, v in given.items()})
@@ -224,7 +230,8 @@ def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
     from legged_rl.eval.track import TrackSettings, evaluate_track
 
     kinds = {"types": list(args.track)} if args.track else {}
-    settings = TrackSettings(seed=args.seed, speed_mps=args.speed, **kinds)
+    errors = {PERTURBATION_OPTIONS[k]: getattr(args, k) for k in MAP_OPTIONS if getattr(args, k) is not None}
+    settings = TrackSettings(seed=args.seed, speed_mps=args.speed, **kinds, **errors)
     report = evaluate_track(policy, out, _target_model(args), settings)
     for walk in report["tracks"]:
         passed = walk["difficulty_passed"]
@@ -350,6 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payload-kg", type=float, help="mass added to the floating base, kg")
     p.add_argument("--kp-scale", type=float, help="factor on the contract's PD gains kp and kd")
     p.add_argument("--latency-steps", type=int, help="control steps the action reaches the actuators late")
+    p.add_argument("--map-noise", type=float, help="an elevation-map policy: noise on each map height, m")
+    p.add_argument("--map-dropout", type=float, help="an elevation-map policy: share of map points unknown")
+    p.add_argument("--map-drift", type=float, help="an elevation-map policy: per-episode map offset, m")
     p.add_argument("--speed", type=float, default=0.5, help="--track: forward speed command, m/s")
     p.add_argument(
         "--motion",

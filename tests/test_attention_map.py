@@ -102,6 +102,14 @@ def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attentio
     assert [w["terrain"] for w in report["tracks"]] == ["stepping_stones", "gaps"]
     assert main(["eval", str(policy), "--track", "lava", "--out", str(attention_run / "bad")]) == 2
     assert "unknown track types ['lava']" in capsys.readouterr().err
+    # The map's robustness: the walk with a worse map; physics changes stay refused on a track.
+    worse = attention_run / "track_worse"
+    argv = ["eval", str(policy), "--track", "stepping_stones", "--map-dropout", "0.3", "--map-drift", "0.05"]
+    assert main([*argv, "--out", str(worse)]) == 0
+    settings = json.loads((worse / "track_report.json").read_text())["settings"]
+    assert (settings["map_dropout"], settings["map_drift_m"], settings["map_noise_m"]) == (0.3, 0.05, 0.0)
+    assert main([*argv, "--friction-scale", "0.5", "--out", str(attention_run / "bad")]) == 2
+    assert "drop --friction-scale" in capsys.readouterr().err
 
 
 def test_the_attention_actor_needs_the_map_at_the_end_of_the_policy_group() -> None:

@@ -201,3 +201,39 @@ def test_a_bad_map_config_is_one_line(override: str, match: str) -> None:
     with pytest.raises(UserError, match=match) as err:
         compose_config(["task=velocity_rough_quadruped", override])
     assert "\n" not in str(err.value)
+
+
+def test_the_evaluators_map_errors_drift_drop_and_perturb_and_are_seeded_per_episode() -> None:
+    model = mujoco.MjModel.from_xml_string(SCENE)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    points = grid_points(2.0, 2.0, 0.1, center_x_m=-1.5)  # 21 x 21 points, all over the floor
+    block = {"points": points.tolist(), "ray_start_m": 0.5, "max_range_m": 2.0}
+    base, quat = np.array([0.0, 0.0, 0.4]), np.array([1.0, 0.0, 0.0, 0.0])
+    drift = MapCaster(model, block, drift_m=0.05)
+    surface, hit = drift.cast(data, base, quat)
+    assert hit.all() and np.ptp(surface) < 1e-12 and 0.0 < abs(surface[0]) <= 0.05  # one offset
+    drop = MapCaster(model, block, dropout=0.3, noise_m=0.01)
+    surface, hit = drop.cast(data, base, quat)
+    assert 0.6 < hit.mean() < 0.8 and np.abs(surface).max() <= 0.01
+    drop.reset(7)
+    first = drop.cast(data, base, quat)
+    drop.reset(7)
+    again = drop.cast(data, base, quat)
+    np.testing.assert_array_equal(first[1], again[1])  # the same episode seed, the same map
+    assert not np.array_equal(first[1], drop.cast(data, base, quat)[1])  # each step its own draw
+
+
+def test_map_errors_on_a_policy_without_a_map_are_refused() -> None:
+    from legged_rl.eval.perturbation import Perturbation, PerturbationError
+
+    cfg = map_config(terrain=False)
+    env = make_env(cfg)
+    blind = dataclasses.replace(build_contract(cfg, env), height_map={})
+    blind = dataclasses.replace(
+        blind, observation=[t for t in blind.observation if not t["name"].startswith("height_map")]
+    )
+    with pytest.raises(PerturbationError, match="need a policy that reads an elevation map"):
+        Robot(blind, perturbation=Perturbation(map_dropout=0.1))
+    with pytest.raises(PerturbationError, match="map_dropout is 1.5"):
+        Perturbation(map_dropout=1.5)

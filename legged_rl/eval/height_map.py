@@ -21,22 +21,51 @@ DOWN = np.array([0.0, 0.0, -1.0])
 
 
 class MapCaster:
-    def __init__(self, model: mujoco.MjModel, block: dict) -> None:
+    """The rays of one robot's map; with `noise_m`, `dropout` or `drift_m` (a robustness test), the map
+    a worse sensor would give: the whole map offset by a per-episode drift (each axis), points
+    dropped at random each step, noise on the rest, from a generator seeded per episode."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        block: dict,
+        noise_m: float = 0.0,
+        dropout: float = 0.0,
+        drift_m: float = 0.0,
+    ) -> None:
         self.model = model
+        self.noise_m, self.dropout, self.drift_m = noise_m, dropout, drift_m
+        self.reset(0)
         self.points = np.asarray(block["points"], dtype=np.float64)
         self.ray_start_m, self.max_range_m = float(block["ray_start_m"]), float(block["max_range_m"])
         collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
         self.geoms = np.flatnonzero((model.geom_bodyid == 0) & collides)
         self.is_hfield = model.geom_type[self.geoms] == mujoco.mjtGeom.mjGEOM_HFIELD
 
+    def reset(self, episode: int) -> None:
+        """A new episode: its drift, and the generator of its dropout and noise (seeded by `episode`)."""
+        self.rng = np.random.default_rng(episode)
+        self.drift = self.rng.uniform(-1.0, 1.0, 3) * self.drift_m
+
     def cast(
         self, data: mujoco.MjData, base_pos: np.ndarray, base_quat: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(surface_z, hit), each (P,): the surface under each ray and whether it is within range."""
+        """(surface_z, hit), each (P,): the surface under each ray and whether it is within range
+        (with the errors, if any)."""
+        surface, hit = self._cast(data, base_pos, base_quat, self.drift[:2])
+        if self.dropout > 0:
+            hit = hit & (self.rng.random(hit.shape) >= self.dropout)
+        if self.noise_m > 0:
+            surface = surface + self.rng.uniform(-1.0, 1.0, surface.shape) * self.noise_m
+        return surface + self.drift[2], hit
+
+    def _cast(
+        self, data: mujoco.MjData, base_pos: np.ndarray, base_quat: np.ndarray, offset_xy: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         m = self.model
         start_z = base_pos[2] + self.ray_start_m
         nearest = np.full(len(self.points), np.inf)
-        for k, (x, y) in enumerate(ray_xy(base_pos, base_quat, self.points)):
+        for k, (x, y) in enumerate(ray_xy(base_pos, base_quat, self.points) + offset_xy):
             origin = np.array([x, y, start_z])
             for geom, hfield in zip(self.geoms, self.is_hfield, strict=True):
                 if hfield:

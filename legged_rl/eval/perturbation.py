@@ -1,6 +1,6 @@
 """What a deployer changes about the evaluated robot, in one place: physics step, friction, payload,
-PD gains and action latency. `Robot` applies a `Perturbation` right after `prepare_model`; the
-default changes nothing. numpy + MuJoCo C only.
+PD gains, action latency, and an elevation map's errors. `Robot` applies a `Perturbation` right
+after `prepare_model`; the default changes nothing. numpy + MuJoCo C only.
 """
 
 from __future__ import annotations
@@ -28,6 +28,13 @@ class Perturbation:
     """Factor on the contract's PD gains kp and kd (policy and held joints): weaker or stiffer motors."""
     latency_steps: int = 0
     """Control steps between the policy's action and the actuators receiving it."""
+    map_noise_m: float = 0.0
+    """An elevation-map policy: half-width of uniform noise on each known point's height, per step."""
+    map_dropout: float = 0.0
+    """An elevation-map policy: probability that a point is unknown at a step."""
+    map_drift_m: float = 0.0
+    """An elevation-map policy: half-width of a per-episode offset of the whole map, horizontal
+    (each axis) and vertical (a drifting pose estimate)."""
 
     def __post_init__(self) -> None:
         if self.physics_dt_s is not None and not self.physics_dt_s > 0:
@@ -39,6 +46,11 @@ class Perturbation:
             raise PerturbationError(f"payload is {self.payload_kg} kg; it must be >= 0")
         if not (isinstance(self.latency_steps, int) and self.latency_steps >= 0):
             raise PerturbationError(f"latency is {self.latency_steps} steps; it must be a whole number >= 0")
+        for name in ("map_noise_m", "map_drift_m"):
+            if not getattr(self, name) >= 0:
+                raise PerturbationError(f"{name} is {getattr(self, name)}; it must be >= 0")
+        if not 0.0 <= self.map_dropout < 1.0:
+            raise PerturbationError(f"map_dropout is {self.map_dropout}; it must be in [0, 1)")
 
     def as_dict(self) -> dict:
         """Every field, for a report."""

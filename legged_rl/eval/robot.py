@@ -18,7 +18,7 @@ from legged_rl.contract.rules import ContractError
 from legged_rl.contract.schema import Contract
 from legged_rl.eval import observations as eval_obs
 from legged_rl.eval.height_map import MapCaster
-from legged_rl.eval.perturbation import Perturbation
+from legged_rl.eval.perturbation import Perturbation, PerturbationError
 from legged_rl.sim.model import (
     PACKAGE_SCHEME,
     HeldJoints,
@@ -106,7 +106,18 @@ class Robot:
             raise ModelError(f"{self.model_path} lacks a hand site's body of {hands}")
         self.hand_offsets = np.array([s["offset"] for s in sites], dtype=np.float64).reshape(-1, 3)
         """(H, 3) each hand site's position in its body's frame (the training model's)."""
-        self.map_caster = MapCaster(self.model, c.height_map) if c.height_map else None
+        if (p.map_noise_m or p.map_dropout or p.map_drift_m) and not c.height_map:
+            raise PerturbationError(
+                "map errors need a policy that reads an elevation map (its contract has none)"
+            )
+        self.map_caster = (
+            MapCaster(self.model, c.height_map, p.map_noise_m, p.map_dropout, p.map_drift_m)
+            if c.height_map
+            else None
+        )
+        self.resets = 0
+        """Episodes started (`reset` calls): seeds each episode's map errors."""
+        self._map_cache: tuple[tuple, dict] | None = None
         self._check_term_sizes()
 
     def _check_term_sizes(self) -> None:
@@ -138,6 +149,9 @@ class Robot:
         self.substep_joint_vel = np.zeros((0, self.contract.num_actions))
         self.exploded = False
         self.step_count = 0
+        self.resets += 1
+        if self.map_caster is not None:
+            self.map_caster.reset(self.resets)
         mujoco.mj_forward(m, d)
 
     def state(self) -> eval_obs.RobotState:

@@ -25,6 +25,7 @@ from legged_rl.contract.rules import is_int, is_number
 from legged_rl.errors import UserError
 from legged_rl.eval.episode import Episode
 from legged_rl.eval.kinds import require_kind
+from legged_rl.eval.perturbation import Perturbation, PerturbationError
 from legged_rl.eval.robot import Robot, root_body
 from legged_rl.eval.rollout import Pushes, rollout
 from legged_rl.eval.scorers import EstimateScorer, Scorer
@@ -59,6 +60,10 @@ class TrackSettings:
     """Seconds between base-velocity kicks; 0 turns them off."""
     push_speed_mps: float = 0.5
     """Size of each kick: this planar speed added to the base, in a seeded random direction."""
+    map_noise_m: float = 0.0
+    map_dropout: float = 0.0
+    map_drift_m: float = 0.0
+    """An elevation-map policy's map errors on the walk (`Perturbation`'s): the robustness of the map."""
 
     def __post_init__(self) -> None:
         """Refuse in one line what would crash the walk, never end it, or build a huge height field."""
@@ -84,6 +89,12 @@ class TrackSettings:
         check_duration(self.time_limit_s, "the walk's time limit (twice the track's length over the speed)")
         for kind in self.types:
             check_track_size(kind, self)
+        try:
+            Perturbation(
+                map_noise_m=self.map_noise_m, map_dropout=self.map_dropout, map_drift_m=self.map_drift_m
+            )
+        except PerturbationError as err:
+            raise UserError(f"track {err}") from err
 
     @property
     def time_limit_s(self) -> float:
@@ -230,7 +241,10 @@ def walk_track(policy: Path, model: str | Path | None, kind: str, settings: Trac
     check_track_size(kind, settings)
     cfg = track_config(kind, settings)
     grid = TerrainGrid.track(cfg, kind, num_tiles=settings.num_tiles)
-    sim = Sim2Sim(policy, model, terrain=grid)
+    errors = Perturbation(
+        map_noise_m=settings.map_noise_m, map_dropout=settings.map_dropout, map_drift_m=settings.map_drift_m
+    )
+    sim = Sim2Sim(policy, model, terrain=grid, perturbation=errors)
     require_kind(sim.contract.command_kind, "velocity", "the track walk")
     dt = sim.contract.control_dt_s
     push_every = int(round(settings.push_interval_s / dt)) if settings.push_interval_s > 0 else 0
