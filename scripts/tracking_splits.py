@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 from pathlib import Path
 
 from legged_rl.errors import UserError
@@ -52,7 +53,7 @@ def markdown(reports: dict[str, dict]) -> str:
         lines += ["", "| split | failed clip | successes | lost at (s) | why |", "|---|---|---|---|---|"]
         lines += [
             f"| {s} | {Path(row['clip']).name} | {row['successes']}/{row['episodes']} "
-            f"| {', '.join(lost_times(row))} | {'; '.join(loss_reason(lost) for lost in row['lost'])} |"
+            f"| {', '.join(lost_times(row))} | {loss_reasons(row)} |"
             for s, row in failed
         ]
     return "\n".join(lines) + "\n"
@@ -63,8 +64,17 @@ def lost_times(row: dict) -> list[str]:
 
 
 def loss_reason(lost: dict) -> str:
-    """One failed episode's cause as a table cell: the test that fired and what was found."""
-    return f"{lost['lost_cause']} ({lost['lost_test']}: {lost['lost_detail']})"
+    """One failed episode's cause as a table cell: the cause, and the test that fired (a fall or a
+    drift) or what was found in the reference (a joint past its range, a ground contact)."""
+    if lost["lost_cause"] in ("fall", "drift"):
+        return f"{lost['lost_cause']} ({lost['lost_test']})"
+    return f"{lost['lost_cause']}: {lost['lost_detail']}"
+
+
+def loss_reasons(row: dict) -> str:
+    """A clip's failed episodes' causes, each once, with how many episodes it ended."""
+    counts = Counter(loss_reason(lost) for lost in row["lost"])
+    return "; ".join(f"{reason} x{n}" if n > 1 else reason for reason, n in counts.items())
 
 
 def main(argv: list[str] | None = None) -> int:
