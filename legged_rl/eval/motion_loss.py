@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from legged_rl.motion.checks import CollisionGeoms
+from legged_rl.motion import fk
+from legged_rl.motion.checks import CollisionGeoms, joint_range_excess
 
 if TYPE_CHECKING:
     from legged_rl.eval.robot import Robot
@@ -50,10 +51,7 @@ class LossExplainer:
         self.root_qpos, self.qpos_adr = robot.root_qpos, robot.joints.qpos_adr
         self.scratch.qpos[:] = robot.data.qpos  # held joints keep their targets
         self.joint_names = list(robot.contract.joint_names)
-        ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
-        limited = self.model.jnt_limited[ids].astype(bool)
-        self.lo = np.where(limited, self.model.jnt_range[ids, 0], -np.inf)
-        self.hi = np.where(limited, self.model.jnt_range[ids, 1], np.inf)
+        self.joint_ids = fk.joint_ids(self.model, self.joint_names)
         self.geoms = CollisionGeoms(self.model)
         self.geom_body_ids = [
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, n) for n in self.geoms.body_names
@@ -78,8 +76,7 @@ class LossExplainer:
         return out
 
     def _joint_range(self, frames: np.ndarray) -> tuple[str, str] | None:
-        q = self.ref.joint_pos[frames]
-        excess = np.maximum(self.lo - q, q - self.hi)
+        excess = joint_range_excess(self.model, self.joint_ids, self.ref.joint_pos[frames])
         t, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
         if excess[t, j] <= JOINT_RANGE_TOLERANCE_RAD:
             return None

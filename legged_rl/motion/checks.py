@@ -99,11 +99,7 @@ def validate_clip(
 
 def joint_limit_report(clip: MotionClip, model: mujoco.MjModel) -> dict[str, Any]:
     """Largest excursion beyond `jnt_range` over the clip's limited joints, rad (0 when inside)."""
-    ids = fk.joint_ids(model, clip.joint_names)
-    limited = model.jnt_limited[ids].astype(bool)
-    lo, hi = model.jnt_range[ids, 0], model.jnt_range[ids, 1]
-    q = clip.joint_pos
-    excess = np.where(limited, np.maximum(lo - q, q - hi), -np.inf).clip(min=0.0)  # (T, J)
+    excess = joint_range_excess(model, fk.joint_ids(model, clip.joint_names), clip.joint_pos)  # (T, J)
     frame, joint = np.unravel_index(int(np.argmax(excess)), excess.shape)
     per_joint = excess.max(axis=0)
     return {
@@ -113,6 +109,14 @@ def joint_limit_report(clip: MotionClip, model: mujoco.MjModel) -> dict[str, Any
         "joints_violating": [clip.joint_names[j] for j in np.flatnonzero(per_joint > 0)],
         "frames_violating": int(np.count_nonzero(excess.max(axis=1) > 0)),
     }
+
+
+def joint_range_excess(model: mujoco.MjModel, joint_ids: np.ndarray, joint_pos: np.ndarray) -> np.ndarray:
+    """(T, J) how far each angle of `joint_pos` (T, J) goes beyond its joint's `jnt_range`, rad: 0
+    inside the range and for a joint without limits."""
+    limited = model.jnt_limited[joint_ids].astype(bool)
+    lo, hi = model.jnt_range[joint_ids, 0], model.jnt_range[joint_ids, 1]
+    return np.where(limited, np.maximum(lo - joint_pos, joint_pos - hi), -np.inf).clip(min=0.0)
 
 
 def floor_report(lowest: np.ndarray, geoms: CollisionGeoms, model: mujoco.MjModel) -> dict[str, Any]:
