@@ -30,7 +30,7 @@ from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError, one_line
 from legged_rl.logging.progress import ProgressBar
 from legged_rl.run_lock import locked_run_folder
-from legged_rl.terms.height_map import grid_points, grid_shape
+from legged_rl.terms.height_map import MAP_TERMS, grid_points, grid_shape
 
 CONFIG_FILE = "config.yaml"
 _CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
@@ -78,9 +78,7 @@ def attention_actor_config(cfg: TrainConfig) -> dict:
     and the map's layout, which must be the policy group's last terms (`height_map`, then
     optionally `height_map_mask`), one frame."""
     names = [t.name for t in cfg.task.group_terms("policy")]
-    channels = (
-        2 if names[-2:] == ["height_map", "height_map_mask"] else 1 if names[-1:] == ["height_map"] else 0
-    )
+    channels = 2 if names[-2:] == list(MAP_TERMS) else 1 if names[-1:] == [MAP_TERMS[0]] else 0
     if not channels or cfg.task.history_length_of("policy") != 1:
         raise UserError(
             f"algo={cfg.algo.name} needs a one-frame policy group ending with height_map[, height_map_mask];"

@@ -77,7 +77,7 @@ def test_a_short_training_on_stepping_stones_raises_the_reward(attention_run) ->
     episode's summed reward falls meanwhile: longer episodes gather more of the penalties.)"""
     curves = read_run_scalars(run_segments(attention_run))
     tracking, length = curves["Episode_Reward/track_lin_vel_xy"], curves["Train/mean_episode_length"]
-    # Measured at this seed (2026-12-21): tracking term 0.010 -> 0.087, episode length 68 -> 307 steps.
+    # Measured at this seed (2026-12-21): tracking term 0.010 -> 0.143, episode length 68 -> 325 steps.
     assert _mean(tracking[-5:]) > 4.0 * tracking[0][1], tracking
     assert _mean(length[-5:]) > 3.0 * length[0][1], length
 

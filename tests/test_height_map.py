@@ -181,6 +181,8 @@ def test_the_contract_carries_the_map_and_refuses_a_bad_one() -> None:
         ({**block, "shape": [4, 3]}, "height_map.points"),
         ({k: v for k, v in block.items() if k != "fill_m"}, "contract 'height_map' is"),
         ({**block, "max_range_m": 0}, "height_map.max_range_m"),
+        ({**block, "points": [[float("nan"), 0.0], *block["points"][1:]]}, "height_map.points"),
+        ({**block, "shape": [10**9, 10**9]}, "height_map.points"),
         ({}, "observes \\['height_map', 'height_map_mask'\\] but has no 'height_map' block"),
     ]:
         with pytest.raises(ContractError, match=match) as err:

@@ -24,8 +24,6 @@ import torch
 from legged_rl.config import HeightMapConfig
 from legged_rl.terms.height_map import grid_points, map_heights, ray_hit, ray_xy
 
-MAP_TERMS = ("height_map", "height_map_mask")
-
 
 class HeightMapSensor:
     def __init__(self, cfg: HeightMapConfig, env: Any, active: bool) -> None:
@@ -47,29 +45,30 @@ class HeightMapSensor:
     def cast(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(surface_z, hit), each (N, P), of the true terrain under the rays now (cached per step)."""
         if self._version != self.env.physics_version:
-            self.surface_z, self.hit = self._cast(
-                torch.zeros_like(self.drift_xy), torch.zeros_like(self.drift_z)
-            )
+            self.surface_z, self.hit = self._cast(slice(None), drifted=False)
             self._version = self.env.physics_version
         return self.surface_z, self.hit
 
-    def _cast(self, drift_xy: torch.Tensor, drift_z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        base = self.env.base_pos
-        xy = ray_xy(base, self.env.base_quat, self.points) + drift_xy[:, None, :]
-        surface = self.env.terrain.height_at(xy) + drift_z[:, None]
+    def _cast(self, ids: torch.Tensor | slice, drifted: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """(surface_z, hit) of envs `ids`, with their map's drift or without."""
+        base = self.env.base_pos[ids]
+        xy = ray_xy(base, self.env.base_quat[ids], self.points)
+        surface = self.env.terrain.height_at(xy + self.drift_xy[ids, None, :] if drifted else xy)
+        if drifted:
+            surface = surface + self.drift_z[ids, None]
         return surface, ray_hit(base[:, 2], surface, self.cfg.ray_start_m, self.cfg.max_range_m)
 
-    def _noisy(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """This step's map with the drift, dropout and noise of training (before its lag)."""
+    def _noisy(self, ids: torch.Tensor | slice) -> tuple[torch.Tensor, torch.Tensor]:
+        """This step's map of envs `ids` with the drift, dropout and noise of training (before its lag)."""
         cfg, g = self.cfg, self.env.generator
-        surface, hit = self._cast(self.drift_xy, self.drift_z)
+        surface, hit = self._cast(ids, drifted=True)
         if cfg.dropout > 0:
             hit = hit & (torch.rand(hit.shape, generator=g, dtype=torch.float64) >= cfg.dropout)
         if cfg.noise_m > 0:
             surface = (
                 surface + (2 * torch.rand(surface.shape, generator=g, dtype=torch.float64) - 1) * cfg.noise_m
             )
-        heights = map_heights(self.env.base_pos[:, 2], surface, hit, cfg.offset_m, cfg.fill_m)
+        heights = map_heights(self.env.base_pos[ids, 2], surface, hit, cfg.offset_m, cfg.fill_m)
         return heights, hit.to(torch.float64)
 
     def reset(self, ids: torch.Tensor) -> None:
@@ -81,15 +80,15 @@ class HeightMapSensor:
         self.drift_z[ids] = (2 * torch.rand(n, generator=g, dtype=torch.float64) - 1) * cfg.drift_z_m
         lo, hi = cfg.latency_steps
         self.lag[ids] = torch.randint(lo, hi + 1, (n,), generator=g)
-        heights, mask = self._noisy()
-        self.past_heights[:, ids] = heights[ids]
-        self.past_mask[:, ids] = mask[ids]
+        heights, mask = self._noisy(ids)  # only the new episodes' maps: the others are this step's already
+        self.past_heights[:, ids] = heights
+        self.past_mask[:, ids] = mask
 
     def update(self) -> None:
         """A control step was simulated: this step's reading joins the past."""
         if not self.active:
             return
-        heights, mask = self._noisy()
+        heights, mask = self._noisy(slice(None))
         self.past_heights = torch.roll(self.past_heights, 1, dims=0)
         self.past_mask = torch.roll(self.past_mask, 1, dims=0)
         self.past_heights[0], self.past_mask[0] = heights, mask

@@ -21,7 +21,7 @@ from legged_rl.config import ObsGroup, ObsTerm, RobotConfig, TrainConfig
 from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.backends import BackendViews, make_backend
 from legged_rl.envs.commands import CommandTerm
-from legged_rl.envs.height_map import MAP_TERMS, HeightMapSensor
+from legged_rl.envs.height_map import HeightMapSensor
 from legged_rl.envs.history import ObservationHistory
 from legged_rl.envs.randomization import ActionDelay, ModelRandomizer, Pushes
 from legged_rl.envs.terrain import EnvTerrain, scan_grid
@@ -38,6 +38,7 @@ from legged_rl.sim.model import (
     resolve_asset,
     root_joint_adr,
 )
+from legged_rl.terms.height_map import MAP_TERMS
 from legged_rl.terms.quat import rotate_inverse, yaw_quat
 from legged_rl.terms.registry import REWARDS, TERMINATIONS, BoundTerm, reward_choices, termination_choices
 

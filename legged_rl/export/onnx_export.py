@@ -30,7 +30,7 @@ from legged_rl.envs import observations as obs_terms
 from legged_rl.envs.commands import CommandTerm
 from legged_rl.envs.legged_env import LeggedEnv
 from legged_rl.errors import UserError, one_line
-from legged_rl.terms.height_map import grid_shape
+from legged_rl.terms.height_map import MAP_TERMS, grid_shape
 from legged_rl.train import latest_checkpoint, load_run_config, make_env, policy_group
 
 PARITY_TOLERANCE = 1e-5
@@ -132,7 +132,7 @@ def height_map_block(cfg: TrainConfig, env: LeggedEnv) -> dict:
     """The elevation map's geometry, so an evaluator casts the same rays (`legged_rl/terms/height_map.py`);
     {} when the policy reads no map term. Training's map errors are not in it: the evaluator measures
     the map as it is."""
-    if not {"height_map", "height_map_mask"} & {t.name for t in cfg.task.group_terms("policy")}:
+    if not set(MAP_TERMS) & {t.name for t in cfg.task.group_terms("policy")}:
         return {}
     m = cfg.task.height_map
     return {

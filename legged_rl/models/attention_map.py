@@ -31,9 +31,10 @@ class SingleQueryAttention(nn.Module):
 
     With one query the keys need not be formed: head h's logits q_h·(W_k,h t_p + b_k,h) are t_p·u_h
     plus a constant, u_h = W_k,hᵀ q_h (the constant cancels in the softmax); and its output
-    Σ_p a_hp (W_v,h t_p + b_v,h) is W_v,h (Σ_p a_hp t_p) + b_v,h, since the weights sum to 1. On
-    2 CPU cores the stock module took ~1 s per 384 maps of 425 points (forward and backward), most
-    of an update.
+    Σ_p a_hp (W_v,h t_p + b_v,h) is W_v,h (Σ_p a_hp t_p) + b_v,h, since the weights sum to 1. With the
+    stock module and a last 3 x 3 layer, the map encoder was 3.0x slower than with this one and the
+    1 x 1 layer (forward and backward over 384 maps of 425 points, timed side by side on the 2-core
+    VM: docs/perception.md).
     """
 
     def __init__(self, embed_dim: int, num_heads: int) -> None:
@@ -79,8 +80,8 @@ class MapAttentionEncoder(nn.Module):
         self.shape, self.channels, self.embed_dim = tuple(shape), channels, embed_dim
         self.register_buffer("points_xy", points_xy.to(torch.float32).reshape(-1, 2))
         # 3 x 3 convolutions (padded: each output cell stays over its point), then a 1 x 1 one to the
-        # token features: 7x cheaper than a last 3 x 3 layer at 64 features, the neighbourhood seen
-        # the same.
+        # token features: 7x cheaper than a last 3 x 3 layer at 64 features, for a smaller
+        # neighbourhood (3 x 3 points with one hidden layer, where two 3 x 3 layers see 5 x 5).
         layers: list[nn.Module] = []
         width = channels
         for out in cnn_channels:
@@ -152,7 +153,8 @@ class AttentionMapActor(MLPModel):
     ) -> torch.Tensor:
         x = super().get_latent(obs, masks, hidden_state)  # normalised
         proprio, map_flat = x[:, : self.proprio_dim], x[:, self.proprio_dim :]
-        feature, self.attention_weights = self.encoder(proprio, map_flat)
+        feature, weights = self.encoder(proprio, map_flat)
+        self.attention_weights = weights.detach()  # for drawing, not for the update's graph
         return torch.cat([proprio, feature], dim=-1)
 
     def as_onnx(self, verbose: bool) -> nn.Module:

@@ -21,6 +21,9 @@ from array_api_compat import array_namespace
 
 from legged_rl.terms.quat import yaw_angle
 
+MAP_TERMS = ("height_map", "height_map_mask")
+"""The observation terms that read the map (`legged_rl/terms/observations.py`)."""
+
 
 def grid_points(size_x_m: float, size_y_m: float, resolution_m: float, center_x_m: float) -> np.ndarray:
     """(H * W, 2) the map's points in the base's yaw frame, row by row (x outer, y inner)."""
