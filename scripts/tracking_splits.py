@@ -36,16 +36,22 @@ def split_clips(run: Path) -> dict[str, list[Path]]:
     }
 
 
+SUMMARY_HEADER = (
+    "| clips | success rate | clips tracked | share played | MPJPE anchor / global (mm) | joint error (rad) |"
+)
+
+
+def summary_cells(r: dict) -> str:
+    """One split's summary as table cells (the columns of SUMMARY_HEADER)."""
+    return (
+        f"| {len(r['per_clip'])} | {r['success_rate']:.2f} | {r['clips_tracked']} | {r['tracked_share']:.2f} "
+        f"| {r['mpjpe_anchor_mm']:.1f} / {r['mpjpe_global_mm']:.1f} | {r['joint_error_rad']:.3f} |"
+    )
+
+
 def markdown(reports: dict[str, dict]) -> str:
-    lines = [
-        "| split | clips | success rate | clips tracked | MPJPE anchor / global (mm) | joint error (rad) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for split, r in reports.items():
-        lines.append(
-            f"| {split} | {len(r['per_clip'])} | {r['success_rate']:.2f} | {r['clips_tracked']} "
-            f"| {r['mpjpe_anchor_mm']:.1f} / {r['mpjpe_global_mm']:.1f} | {r['joint_error_rad']:.3f} |"
-        )
+    lines = ["| split " + SUMMARY_HEADER, "|---" * 7 + "|"]
+    lines += [f"| {split} {summary_cells(r)}" for split, r in reports.items()]
     failed = [
         (s, row) for s, r in reports.items() for row in r["per_clip"] if row["successes"] < row["episodes"]
     ]

@@ -354,6 +354,12 @@ def test_eval_on_several_clips_gives_a_row_per_clip_and_a_summary(
     ):
         assert np.isfinite(report[key]), key
     assert report["per_clip"][1]["frames_tracked"] <= 100  # the 2 s clip, not the embedded 3 s one
+    assert report["per_clip"][1]["clip_frames"] == 100
+    for row in report["per_clip"]:  # the share of each clip played before the loss
+        assert row["tracked_share"] == pytest.approx(row["frames_tracked"] / row["clip_frames"])
+        assert 0.0 < row["tracked_share"] <= 1.0
+    shares = [row["tracked_share"] for row in report["per_clip"]]
+    assert report["tracked_share"] == pytest.approx(np.mean(shares))
     for row in report["per_clip"]:  # each failed episode says when and why the clip was lost
         assert len(row["lost"]) == row["episodes"] - row["successes"]
         assert all(
@@ -476,3 +482,13 @@ def test_both_splits_of_the_library_are_reported(clips: list[Path], tmp_path: Pa
     assert "| validation | 1 |" in table and "| training | 1 |" in table
     for split in ("validation", "training"):
         assert json.loads((out / split / "report.json").read_text())["clips"] == 1
+    import compare_trackers
+
+    table = tmp_path / "table.md"
+    assert compare_trackers.main(["teacher=" + str(out), "again=" + str(out), "--out", str(table)]) == 0
+    figures = json.loads(table.with_suffix(".json").read_text())
+    held = json.loads((out / "validation" / "report.json").read_text())
+    assert figures["again"]["validation"]["success_rate"] == held["success_rate"]
+    assert "| teacher | validation | 1 |" in table.read_text()
+    assert compare_trackers.main(["teacher=" + str(tmp_path), "--out", str(table)]) == 2  # no reports
+    assert compare_trackers.main([str(out), "--out", str(table)]) == 2  # no NAME=

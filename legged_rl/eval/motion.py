@@ -263,4 +263,5 @@ class MotionScorer(Scorer):
         summary = {k: float(np.mean([e[k] for e in episodes])) for k in keys}
         summary["successes"] = int(sum(e["success"] for e in episodes))
         summary["success"] = summary["successes"] == len(episodes)
+        summary["clip_frames"] = self.ref.num_frames
         return summary

@@ -4,7 +4,8 @@ gives one report row per clip and a summary over them (numpy only, as the evalua
 Each clip is a plain evaluation (`sim2sim.evaluate` with that clip), written to its own subfolder
 `<out>/<index>_<clip name>/`; `<out>/report.json` holds the rows and the summary:
 `success_rate` (successful episodes over all episodes), `clips_tracked` (clips whose every episode
-succeeded), and the means over clips of each clip's mean `mpjpe_anchor_mm`, `mpjpe_global_mm`,
+succeeded), and the means over clips of each clip's `tracked_share` (the mean share of the clip's
+frames played before it was lost, 1 for a clip tracked whole) and mean `mpjpe_anchor_mm`, `mpjpe_global_mm`,
 `joint_error_rad` and `root_drift_m` (the `motion` kind's measures, `eval/motion.py`); each row's
 `lost` lists its failed episodes with when and why the clip was lost (`eval/motion_loss.py`). Every clip
 is loaded and checked before the first is run, so a bad one is refused before any work.
@@ -31,10 +32,10 @@ from legged_rl.eval.sim2sim import (
 )
 
 CLIP_SUFFIXES = (".csv", ".npz")
-ROW_KEYS = ("successes", "episodes", "frames_tracked", "mpjpe_anchor_mm", "mpjpe_global_mm")
+ROW_KEYS = ("successes", "episodes", "frames_tracked", "clip_frames", "mpjpe_anchor_mm", "mpjpe_global_mm")
 ROW_KEYS += ("joint_error_rad", "root_drift_m")
 LOSS_KEYS = ("episode", "lost_at_s", "lost_test", "lost_cause", "lost_detail")
-MEAN_KEYS = ("mpjpe_anchor_mm", "mpjpe_global_mm", "joint_error_rad", "root_drift_m")
+MEAN_KEYS = ("tracked_share", "mpjpe_anchor_mm", "mpjpe_global_mm", "joint_error_rad", "root_drift_m")
 
 
 def clip_files(motions: list[str]) -> list[Path]:
@@ -87,6 +88,7 @@ def evaluate_clips(
                 "clip": report_name(clip, out_dir),
                 "success": bool(report["success"]),
                 **{k: report[k] for k in ROW_KEYS},
+                "tracked_share": report["frames_tracked"] / report["clip_frames"],
                 "lost": [
                     {k: e[k] for k in LOSS_KEYS} for e in report["per_episode"] if e["lost_test"] is not None
                 ],
@@ -121,7 +123,8 @@ def format_rows(summary: dict) -> str:
         )
     lines.append(
         f"{summary['clips']} clips: success rate {summary['success_rate']:.2f},"
-        f" {summary['clips_tracked']} tracked whole; MPJPE {summary['mpjpe_anchor_mm']:.1f} mm (anchor"
+        f" {summary['clips_tracked']} tracked whole, {summary['tracked_share']:.2f} of each clip"
+        f" played before its loss; MPJPE {summary['mpjpe_anchor_mm']:.1f} mm (anchor"
         f" frame), {summary['mpjpe_global_mm']:.1f} mm (global), joint error"
         f" {summary['joint_error_rad']:.3f} rad, root drift {summary['root_drift_m']:.3f} m"
     )
