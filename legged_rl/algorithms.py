@@ -229,3 +229,14 @@ register(
         export=PolicyExport(role="actor", model_config="legged_rl.train:attention_actor_config"),
     )
 )
+
+# ----- PIE (legged_rl.algos.pie, legged_rl.models.pie): a recurrent actor with its estimates -----
+register(
+    Algorithm(
+        name="ppo_pie",
+        schema="legged_rl.algos.pie:PieAlgoConfig",
+        build_runner="legged_rl.train:PIE_TRAINER",
+        checkpoint_keys=_ACTOR_CRITIC_CHECKPOINT,
+        export=PolicyExport(role="actor", model_config="legged_rl.train:pie_actor_config", estimates=True),
+    )
+)

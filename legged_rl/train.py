@@ -73,10 +73,10 @@ def dreamwaq_actor_config(cfg: TrainConfig) -> dict:
     }
 
 
-def attention_actor_config(cfg: TrainConfig) -> dict:
-    """The attention map encoder's actor (legged_rl.models.attention_map): PPO's MLP head settings,
-    and the map's layout, which must be the policy group's last terms (`height_map`, then
-    optionally `height_map_mask`), one frame."""
+def map_channels(cfg: TrainConfig) -> int:
+    """How many map channels end the policy group (`height_map`, then optionally
+    `height_map_mask`), where a map encoder's actor reads them; refused unless there are and the
+    group is one frame."""
     names = [t.name for t in cfg.task.group_terms("policy")]
     channels = 2 if names[-2:] == list(MAP_TERMS) else 1 if names[-1:] == [MAP_TERMS[0]] else 0
     if not channels or cfg.task.history_length_of("policy") != 1:
@@ -84,6 +84,13 @@ def attention_actor_config(cfg: TrainConfig) -> dict:
             f"algo={cfg.algo.name} needs a one-frame policy group ending with height_map[, height_map_mask];"
             f" this one ends with {names[-2:]}"
         )
+    return channels
+
+
+def attention_actor_config(cfg: TrainConfig) -> dict:
+    """The attention map encoder's actor (legged_rl.models.attention_map): PPO's MLP head settings,
+    and the map's layout."""
+    channels = map_channels(cfg)
     m, a = cfg.task.height_map, cfg.algo
     return {
         **mlp_actor_config(cfg),
@@ -95,6 +102,28 @@ def attention_actor_config(cfg: TrainConfig) -> dict:
         "num_heads": a.num_heads,
         "cnn_channels": list(a.cnn_channels),
         "query_hidden_dims": list(a.query_hidden_dims),
+    }
+
+
+def pie_actor_config(cfg: TrainConfig) -> dict:
+    """PIE's recurrent actor (legged_rl.models.pie): PPO's MLP head settings, the map's layout, and
+    the estimator block's latent and layers."""
+    channels = map_channels(cfg)
+    for group in ("estimator_target", "map_target"):
+        if not cfg.task.group_terms(group):
+            raise UserError(f"algo={cfg.algo.name} needs a task.observations.{group} group (PIE's targets)")
+    m, a, e = cfg.task.height_map, cfg.algo, cfg.algo.estimator
+    return {
+        **mlp_actor_config(cfg),
+        "class_name": "legged_rl.models.pie:PieActor",
+        "map_shape": list(grid_shape(m.size_x_m, m.size_y_m, m.resolution_m)),
+        "map_channels": channels,
+        "latent_dim": e.latent_dim,
+        "gru_hidden_dim": a.gru_hidden_dim,
+        "map_cnn_channels": list(a.map_cnn_channels),
+        "map_feature_dim": a.map_feature_dim,
+        "estimator_hidden_dims": list(e.encoder_hidden_dims),
+        "decoder_hidden_dims": list(e.decoder_hidden_dims),
     }
 
 
@@ -161,6 +190,21 @@ def dreamwaq_config(cfg: TrainConfig) -> dict:
 def attention_config(cfg: TrainConfig) -> dict:
     """PPO with the attention map encoder as its actor (legged_rl.algos.attention)."""
     return ppo_config(cfg, actor=attention_actor_config(cfg))
+
+
+def pie_config(cfg: TrainConfig) -> dict:
+    """PPO with PIE's recurrent actor and its estimator loss (legged_rl.algos.pie)."""
+    actor = pie_actor_config(cfg)
+    e = cfg.algo.estimator
+    estimator = {
+        "class_name": "legged_rl.algos.pie:PiePPO",
+        "velocity_loss_weight": e.velocity_loss_weight,
+        "map_loss_weight": cfg.algo.map_loss_weight,
+        "successor_loss_weight": e.reconstruction_loss_weight,
+        "kl_weight": e.kl_weight,
+        "estimator_learning_rate": e.learning_rate,
+    }
+    return ppo_config(cfg, algorithm=estimator, actor=actor)
 
 
 def amp_config(cfg: TrainConfig) -> dict:
@@ -473,6 +517,7 @@ class RslRlTrainer:
 PPO_TRAINER = RslRlTrainer(ppo_config)
 DREAMWAQ_TRAINER = RslRlTrainer(dreamwaq_config)
 ATTENTION_TRAINER = RslRlTrainer(attention_config)
+PIE_TRAINER = RslRlTrainer(pie_config)
 STUDENT_TRAINER = RslRlTrainer(distillation_config, StudentRunner)
 AMP_TRAINER = RslRlTrainer(amp_config, AMPRunner)
 FINETUNE_TRAINER = RslRlTrainer(ppo_bc_config, FinetuneRunner)

@@ -38,7 +38,25 @@ def estimator_losses(
     }
 
 
-class DreamWaqPPO(PPO):
+class EstimatorCheckpoint:
+    """Keeps an algorithm's `estimator_optimizer` in its checkpoints beside rsl-rl's own state
+    (DreamWaq's, PIE's), restored where rsl-rl restores its optimizer."""
+
+    estimator_optimizer: torch.optim.Optimizer
+
+    def save(self) -> dict:
+        return {**super().save(), "estimator_optimizer_state_dict": self.estimator_optimizer.state_dict()}
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        resumed = super().load(loaded_dict, load_cfg, strict)
+        if (
+            load_cfg is None or load_cfg.get("optimizer")
+        ) and "estimator_optimizer_state_dict" in loaded_dict:
+            self.estimator_optimizer.load_state_dict(loaded_dict["estimator_optimizer_state_dict"])
+        return resumed
+
+
+class DreamWaqPPO(EstimatorCheckpoint, PPO):
     """rsl-rl PPO plus the estimator loss (weights from the algo config, each term logged)."""
 
     actor: DreamWaqActor
@@ -104,14 +122,3 @@ class DreamWaqPPO(PPO):
                     sums[k] += v.item()
         n = self.num_learning_epochs * self.num_mini_batches
         return {k: v / n for k, v in sums.items()}
-
-    def save(self) -> dict:
-        return {**super().save(), "estimator_optimizer_state_dict": self.estimator_optimizer.state_dict()}
-
-    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
-        resumed = super().load(loaded_dict, load_cfg, strict)
-        if (
-            load_cfg is None or load_cfg.get("optimizer")
-        ) and "estimator_optimizer_state_dict" in loaded_dict:
-            self.estimator_optimizer.load_state_dict(loaded_dict["estimator_optimizer_state_dict"])
-        return resumed

@@ -49,11 +49,15 @@ FIELD_SINCE = {
     "success": 5,
 }
 """The version that added each field with a default; a file of that version or later must carry it."""
-OPTIONAL_FIELDS = ("backward", "prompts", "height_map")
-"""Fields added to v5 later (with the FB export and its `prompt` command kind; the elevation map):
+OPTIONAL_FIELDS = ("backward", "prompts", "height_map", "recurrent_state")
+"""Fields added to v5 later (with the FB export and its `prompt` command kind; the elevation map; a
+recurrent policy's state):
 written by every export since, read as {} where absent (earlier v5 files); readers that predate them
 ignore the keys (and refuse the `prompt` kind, or the map terms, as unknown)."""
 HEIGHT_MAP_KEYS = ("points", "shape", "offset_m", "ray_start_m", "max_range_m", "fill_m")
+RECURRENT_STATE_KEYS = ("input", "output", "size")
+MAX_STATE_SIZE = 65536
+"""A recurrent state wider than this is refused (no policy here comes near; a corrupt file might)."""
 HELD_JOINTS_MODES = ("welded", "servoed")
 """How training held the `held_joints`: welded at `target_pos` (no dofs), or servoed there by PD."""
 RESET_KEYS = ("base_yaw_rad", "joint_pos_noise_rad", "base_vel_noise")
@@ -129,6 +133,10 @@ class Contract:
     the base's yaw frame, row by row], shape: [H, W], offset_m, ray_start_m, max_range_m, fill_m}
     (`legged_rl/terms/height_map.py` says what each ray measures); {} for a policy without the map.
     (v5, optional.)"""
+    recurrent_state: dict = field(default_factory=dict)
+    """A recurrent policy's memory (PIE's GRU): {input, output, size}: the graph's input named `input`
+    takes a (1, size) float32 state, zeros at each episode start, and its output named `output` is the
+    state to feed at the next control step. {} for a policy without memory. (v5, optional.)"""
     prompts: dict = field(default_factory=dict)
     """A `prompt` policy's prompts by name: {kind: "reward" | "goal" | "motion", z: [d floats] ([[d
     floats] x T] for motion), source: {...}, reward: {function, params} (reward prompts only),
@@ -227,6 +235,7 @@ class Contract:
         )
         validate_privileged(self.privileged)
         validate_height_map(self.height_map, [t["name"] for t in self.observation])
+        validate_recurrent_state(self.recurrent_state)
         schema = validate_command(self.command)
         if self.held_joints_mode not in (*HELD_JOINTS_MODES, ""):
             raise ContractError(
@@ -316,6 +325,36 @@ def validate_height_map(block: object, observed: list[str]) -> None:
         require(is_number(block[key]), f"height_map.{key}", block[key], "a finite number")
     for key in ("ray_start_m", "max_range_m"):
         require(is_number(block[key]) and block[key] > 0, f"height_map.{key}", block[key], "a number > 0")
+
+
+def validate_recurrent_state(block: object) -> None:
+    """{} or RECURRENT_STATE_KEYS: two distinct tensor names other than the observation's and the
+    outputs' own, and a state width in [1, MAX_STATE_SIZE]."""
+    if block == {}:
+        return
+    if not isinstance(block, dict) or set(block) != set(RECURRENT_STATE_KEYS):
+        raise ContractError(
+            f"contract 'recurrent_state' is {short(block)}; it must be {{}} or have {RECURRENT_STATE_KEYS}"
+        )
+    reserved = ("obs", "z", "actions", "estimate")
+    for key in ("input", "output"):
+        name = block[key]
+        require(
+            isinstance(name, str) and name != "" and name not in reserved,
+            f"recurrent_state.{key}",
+            name,
+            f"a tensor name other than {reserved}",
+        )
+    require(
+        block["input"] != block["output"], "recurrent_state.output", block["output"], "not the input's name"
+    )
+    size = block["size"]
+    require(
+        is_int(size) and 1 <= size <= MAX_STATE_SIZE,
+        "recurrent_state.size",
+        size,
+        f"a whole number in [1, {MAX_STATE_SIZE}]",
+    )
 
 
 def validate_reset(block: object) -> None:

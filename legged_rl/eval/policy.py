@@ -48,6 +48,7 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
         if term["name"] not in eval_obs.TERMS and not privileged:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
     check_prompt_inputs(session, contract)
+    check_state_output(session, contract)
     for term in contract.estimates:
         if term["name"] not in eval_obs.TRUTH_TERMS:
             raise ContractError(f"estimate term '{term['name']}' is unknown to this evaluator")
@@ -58,17 +59,27 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
 
 
 def check_prompt_inputs(session: ort.InferenceSession, contract: Contract) -> None:
-    """A `prompt` policy's graph has a second input `z` as wide as its prompts' z's, and B's terms
-    are ones this evaluator computes; any other policy's graph has one input."""
+    """After the observation the graph takes a `prompt` policy's `z` (as wide as its prompts' z's,
+    with B's terms ones this evaluator computes), then a recurrent policy's state (as wide as the
+    contract says); nothing else."""
     inputs = session.get_inputs()
+    state = contract.recurrent_state
+    expected = ["z"] if contract.command_kind == "prompt" else []
+    expected += [state["input"]] if state else []
+    names = [i.name for i in inputs[1:]]
+    if names != expected:
+        memory = " with memory" if state else ""
+        raise ContractError(
+            f"ONNX graph takes {['obs', *names]}; a {contract.command_kind} policy{memory} takes"
+            f" {['obs', *expected]}"
+        )
+    if state and inputs[-1].shape[-1] != state["size"]:
+        raise ContractError(
+            f"ONNX input {state['input']} has {inputs[-1].shape[-1]} features; the contract's"
+            f" recurrent state has {state['size']}"
+        )
     if contract.command_kind != "prompt":
-        if len(inputs) != 1:
-            raise ContractError(
-                f"ONNX graph has {len(inputs)} inputs; a {contract.command_kind} policy has one"
-            )
         return
-    if len(inputs) != 2 or inputs[1].name != "z":
-        raise ContractError("a prompt policy's ONNX graph takes two inputs, obs and z")
     widths = {z_width(p) for p in contract.prompts.values()}
     if widths and widths != {inputs[1].shape[-1]}:
         raise ContractError(
@@ -79,6 +90,18 @@ def check_prompt_inputs(session: ort.InferenceSession, contract: Contract) -> No
             raise ContractError(f"backward observation term '{term['name']}' is unknown to this evaluator")
 
 
+def check_state_output(session: ort.InferenceSession, contract: Contract) -> None:
+    """A recurrent graph's last output is its next state, as wide as its input state."""
+    state = contract.recurrent_state
+    if not state:
+        return
+    last = session.get_outputs()[-1]
+    if last.name != state["output"] or last.shape[-1] != state["size"]:
+        raise ContractError(
+            f"a recurrent policy's last ONNX output must be {state['output']} of {state['size']} features"
+        )
+
+
 class Policy:
     """`reset` at an episode start, then each control step t `act(observe(state), t)`."""
 
@@ -87,11 +110,13 @@ class Policy:
         self.session, self.contract = load_policy(self.path)
         c = self.contract
         self.input_name = self.session.get_inputs()[0].name
-        inputs = self.session.get_inputs()
-        self.z_input = inputs[1].name if len(inputs) > 1 else None
+        self.z_input = "z" if c.command_kind == "prompt" else None
         self.z: np.ndarray | None = None
         """A prompt policy's z's, (T, d) float32 (see `eval/prompt.py`): row min(t, T - 1) is fed
         with the observation of control step t (one row: a fixed z)."""
+        self.state_input = c.recurrent_state.get("input")
+        self.state = np.zeros((1, c.recurrent_state.get("size", 0)), dtype=np.float32)
+        """A recurrent policy's memory, fed with the next step's observation; zeros after a reset."""
         frame_dim = c.obs_dim // c.history_length
         self.history = np.zeros((c.history_length, frame_dim), dtype=np.float32)
         """The policy's input frames, oldest first; refilled with the first frame after a reset."""
@@ -103,6 +128,7 @@ class Policy:
     def reset(self) -> None:
         self._history_fresh = True
         self.estimate = None
+        self.state[:] = 0.0
 
     def observe(self, state: eval_obs.RobotState) -> np.ndarray:
         """This control step's policy input, (obs_dim,) float32. Call once per step: it also pushes
@@ -125,7 +151,13 @@ class Policy:
                 raise ContractError("this prompt policy has no z: choose one of its prompts (--prompt NAME)")
             rows = np.atleast_2d(self.z)
             feed[self.z_input] = rows[min(step, len(rows) - 1)][None]
+        if self.state_input is not None:
+            feed[self.state_input] = self.state
         outputs = self.session.run(None, feed)
+        if self.state_input is not None:
+            if not np.isfinite(outputs[-1]).all():
+                raise ContractError(f"{self.path} output a non-finite recurrent state at step {step}")
+            self.state = outputs[-1].astype(np.float32)
         # The observation is finite (a clipped, finite state), so a non-finite output is the file's:
         # refused, rather than sent to the motors or into the report as NaN.
         if not all(np.isfinite(out).all() for out in outputs[: 1 + bool(self.contract.estimates)]):

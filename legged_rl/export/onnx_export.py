@@ -11,7 +11,7 @@ import logging
 import math
 import os
 import warnings
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -208,11 +208,17 @@ def check_writable(out: Path) -> None:
 
 def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
     graph = actor.as_onnx(verbose=False).eval()
+    # A graph with memory (PIE's GRU) says so; the contract records it for the evaluator.
+    state = dict(getattr(graph, "recurrent_state", {}))
+    contract = replace(contract, recurrent_state=state)
+    contract.validate()
     output_names = list(getattr(graph, "output_names", ["actions"]))
     expected = ["actions", "estimate"] if contract.estimates else ["actions"]
+    expected += [state["output"]] if state else []
     if output_names != expected:
         raise RuntimeError(f"policy graph outputs {output_names}; the contract promises {expected}")
-    os.replace(stage_onnx(graph, {"obs": contract.obs_dim}, output_names, out, contract.to_metadata()), out)
+    inputs = {"obs": contract.obs_dim, **({state["input"]: state["size"]} if state else {})}
+    os.replace(stage_onnx(graph, inputs, output_names, out, contract.to_metadata()), out)
 
 
 def stage_onnx(
@@ -244,6 +250,9 @@ def _export_checked(
         warnings.simplefilter("ignore", FutureWarning)
         # ...that inputs share one batch axis, which is what it is told,
         warnings.filterwarnings("ignore", message="# The axis name", category=UserWarning)
+        # ...that nn.GRU's flat weights are set while it traces (PIE's GRU; the parity check below
+        # holds the graph to torch's),
+        warnings.filterwarnings("ignore", message="The tensor attributes self.gru._flat_weights")
         # ...and logs that torchvision ops are absent, which a policy MLP never uses.
         logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
         torch.onnx.export(
