@@ -1,10 +1,12 @@
 """A universal tracker on both splits of its library: the clips it trained on and the held-out ones.
 
-    python scripts/tracking_splits.py RUN POLICY.onnx --out DIR [--episodes 1] [--seed 0]
+    python scripts/tracking_splits.py RUN POLICY.onnx --out DIR [--episodes 1 [1]] [--seed 0]
         [--splits validation training]
 
 RUN is the run folder whose config names the library (`task.motion.clips`, `validation_clips`);
-POLICY any export of it (the teacher's, a student's). Each split is evaluated as `legged-rl eval
+POLICY any export of it (the teacher's, a student's). `--episodes` gives each split's episodes per
+clip (one number: the same for every split; e.g. `--episodes 3 1`: 3 on the held-out clips, 1 on the
+many training ones). Each split is evaluated as `legged-rl eval
 POLICY --motion ...` does several clips, in `DIR/<split>/` (a row per clip and a summary,
 report.json);
 `DIR/splits.md` tabulates both summaries and every clip that failed an episode, with when each failed
@@ -88,18 +90,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", type=Path)
     parser.add_argument("policy", type=Path)
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--episodes", type=int, nargs="+", default=[1])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--splits", nargs="+", default=["validation", "training"])
     args = parser.parse_args(argv)
+    if len(args.episodes) not in (1, len(args.splits)) or min(args.episodes) < 1:
+        print(
+            f"tracking_splits: error: --episodes takes one count >= 1 or one per split {args.splits}",
+            file=sys.stderr,
+        )
+        return 2
+    counts = args.episodes * len(args.splits) if len(args.episodes) == 1 else args.episodes
+    episodes = dict(zip(args.splits, counts, strict=True))
     try:
         clips = split_clips(args.run)
-        settings = EvalSettings(seed=args.seed, episodes=args.episodes, video=False)
         reports = {}
         for split in args.splits:
             if not clips.get(split):
                 print(f"{split}: no clips in {args.run}'s config", file=sys.stderr)
                 continue
+            settings = EvalSettings(seed=args.seed, episodes=episodes[split], video=False)
             reports[split] = evaluate_clips(args.policy, clips[split], args.out / split, settings=settings)
             print(f"{split}:\n{format_rows(reports[split])}")
     except UserError as err:

@@ -477,11 +477,14 @@ def test_both_splits_of_the_library_are_reported(clips: list[Path], tmp_path: Pa
         "training": ["arms.npz"],
     }
     out = tmp_path / "splits"
-    assert tracking_splits.main([str(run), str(run / "policy.onnx"), "--out", str(out)]) == 0
+    argv = [str(run), str(run / "policy.onnx"), "--out", str(out)]
+    assert tracking_splits.main([*argv, "--episodes", "2", "1"]) == 0
     table = (out / "splits.md").read_text()
     assert "| validation | 1 |" in table and "| training | 1 |" in table
-    for split in ("validation", "training"):
-        assert json.loads((out / split / "report.json").read_text())["clips"] == 1
+    for split, episodes in (("validation", 2), ("training", 1)):
+        report = json.loads((out / split / "report.json").read_text())
+        assert report["clips"] == 1 and report["per_clip"][0]["episodes"] == episodes
+    assert tracking_splits.main([*argv, "--episodes", "2", "1", "1"]) == 2  # not one per split
     import compare_trackers
 
     table = tmp_path / "table.md"
