@@ -44,7 +44,12 @@ def _cmd_train(args: argparse.Namespace) -> None:
 def _cmd_export(args: argparse.Namespace) -> None:
     from legged_rl.export.onnx_export import export_run
 
-    out = export_run(Path(args.run), Path(args.out) if args.out else None)
+    checkpoint = None
+    if args.checkpoint:  # a path, or a file name inside the run folder (model_1250.pt)
+        checkpoint = Path(args.checkpoint)
+        if not checkpoint.is_file() and (Path(args.run) / checkpoint).is_file():
+            checkpoint = Path(args.run) / checkpoint
+    out = export_run(Path(args.run), Path(args.out) if args.out else None, checkpoint)
     print(f"onnx: {out}")
 
 
@@ -321,6 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("export", help="export a run's policy to ONNX with its metadata contract")
     p.add_argument("run", help="run folder")
     p.add_argument("--out", help="output .onnx path (default RUN/policy.onnx)")
+    p.add_argument("--checkpoint", help="the checkpoint to export, e.g. model_1250.pt (default: the newest)")
     p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("eval", help="sim2sim: run an exported policy in plain MuJoCo and report")

@@ -34,6 +34,15 @@ def test_export_eval_plot_commands(trained_tiny_run: Path, tmp_path: Path) -> No
     result = run_cli("export", str(trained_tiny_run), "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert f"onnx: {out}" in result.stdout and out.is_file()
+    # An older checkpoint of the run, named inside it; a missing one is one line, exit 2.
+    first = tmp_path / "first.onnx"
+    argv = ["export", str(trained_tiny_run), "--checkpoint", "model_0.pt", "--out", str(first)]
+    result = run_cli(*argv, cwd=tmp_path)
+    assert result.returncode == 0 and first.is_file(), result.stderr
+    assert first.read_bytes() != out.read_bytes()  # other weights than the newest checkpoint's
+    result = run_cli(*argv[:2], "--checkpoint", "model_7.pt", cwd=tmp_path)
+    assert result.returncode == 2 and "checkpoint not found" in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
 
     eval_dir = tmp_path / "eval"
     result = run_cli(
