@@ -20,6 +20,8 @@ from legged_rl.eval.kinds import command_kind
 from legged_rl.eval.motion import MotionSchedule
 from legged_rl.eval.sim2sim import EvalSettings, Sim2Sim, evaluate
 from legged_rl.export.onnx_export import export_run
+from legged_rl.motion.data import resolve_motion_path
+from legged_rl.motion.errors import MotionError
 from legged_rl.terms.observations import TERMS
 from legged_rl.train import load_run_config, make_env, train
 
@@ -206,8 +208,17 @@ def test_a_tracker_is_shipped() -> None:
 
 @pytest.mark.parametrize("policy", SHIPPED_TRACKERS, ids=[p.parent.name for p in SHIPPED_TRACKERS])
 def test_a_shipped_tracker_still_tracks_its_whole_clip_on_menagerie(policy: Path, tmp_path: Path) -> None:
-    report = evaluate(policy, tmp_path, settings=EvalSettings(seed=0, episodes=1, video=False))
+    """A single-clip tracker on the clip it carries; the universal one on the clip its report names
+    (a held-out clip it tracks whole, in the motion data folder)."""
     shipped = json.loads((policy.parent / "eval_report.json").read_text())
+    motion = None
+    if shipped.get("motion"):
+        try:
+            motion = resolve_motion_path(shipped["motion"])
+        except MotionError:
+            pytest.skip(f"{shipped['motion']} is in the motion data folder, which this checkout lacks")
+    settings = EvalSettings(seed=0, episodes=1, video=False, motion=None if motion is None else str(motion))
+    report = evaluate(policy, tmp_path, settings=settings)
     assert "menagerie" in report["model"]
     assert report["success"] and report["frames_tracked"] == shipped["frames_tracked"]
     assert report["mpjpe_anchor_mm"] < 50.0

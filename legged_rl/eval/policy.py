@@ -47,7 +47,7 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
         privileged = term["name"] in eval_obs.PRIVILEGED_TERMS and bool(contract.privileged)
         if term["name"] not in eval_obs.TERMS and not privileged:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
-    check_prompt_inputs(session, contract)
+    check_extra_inputs(session, contract)
     check_state_output(session, contract)
     for term in contract.estimates:
         if term["name"] not in eval_obs.TRUTH_TERMS:
@@ -58,7 +58,7 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
     return session, contract
 
 
-def check_prompt_inputs(session: ort.InferenceSession, contract: Contract) -> None:
+def check_extra_inputs(session: ort.InferenceSession, contract: Contract) -> None:
     """After the observation the graph takes a `prompt` policy's `z` (as wide as its prompts' z's,
     with B's terms ones this evaluator computes), then a recurrent policy's state (as wide as the
     contract says); nothing else."""
