@@ -236,7 +236,7 @@ def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
 
     kinds = {"types": list(args.track)} if args.track else {}
     errors = {PERTURBATION_OPTIONS[k]: getattr(args, k) for k in MAP_OPTIONS if getattr(args, k) is not None}
-    settings = TrackSettings(seed=args.seed, speed_mps=args.speed, **kinds, **errors)
+    settings = TrackSettings(seed=args.seed, speed_mps=args.speed, video=not args.no_video, **kinds, **errors)
     report = evaluate_track(policy, out, _target_model(args), settings)
     for walk in report["tracks"]:
         passed = walk["difficulty_passed"]
@@ -245,6 +245,8 @@ def _eval_track(policy: Path, out: Path, args: argparse.Namespace) -> None:
         why = " (stepped off into a gap)" if walk.get("stepped_off") else ""
         where = f"{walk['outcome']}{why} at x = {walk['distance_m']:.1f} m"
         print(f"{walk['terrain']:12s} passed difficulty {shown}; {where}")
+        if "video" in walk:
+            print(f"  video: {walk['video'] or walk['video_note']}")
     print(f"report: {out / 'track_report.json'}")
 
 

@@ -35,6 +35,23 @@ def small_config(*overrides: str) -> TrainConfig:
     return copy.deepcopy(_composed(overrides))
 
 
+def curve_mean(points: list[tuple[int, float]]) -> float:
+    """The mean value of a stretch of a training curve ((iteration, value) points)."""
+    return sum(v for _, v in points) / len(points)
+
+
+def fresh_actor(actor_cfg: dict, env):
+    """A fresh actor of a train.py actor config (its `class_name` and keyword arguments) on `env`'s
+    policy group, in eval mode."""
+    from rsl_rl.utils import resolve_callable
+
+    kwargs = dict(actor_cfg)
+    actor_class = resolve_callable(kwargs.pop("class_name"))
+    return actor_class(
+        env.get_observations(), {"actor": ["policy"]}, "actor", env.num_actions, **kwargs
+    ).eval()
+
+
 @pytest.fixture
 def cfg() -> TrainConfig:
     return small_config()

@@ -12,7 +12,8 @@ import re
 import numpy as np
 import pytest
 import torch
-from rsl_rl.utils import resolve_callable, split_and_pad_trajectories
+from conftest import curve_mean, fresh_actor
+from rsl_rl.utils import split_and_pad_trajectories
 from tensordict import TensorDict
 
 from legged_rl.algos.pie import pie_losses
@@ -41,10 +42,7 @@ def pie():
     cfg = compose_config(["task=pie_quadruped", "num_envs=4", *SMALL])
     env = make_env(cfg)
     torch.manual_seed(0)
-    actor_cfg = pie_actor_config(cfg)
-    actor_class = resolve_callable(actor_cfg.pop("class_name"))
-    actor = actor_class(env.get_observations(), {"actor": ["policy"]}, "actor", env.num_actions, **actor_cfg)
-    return cfg, env, actor.eval()
+    return cfg, env, fresh_actor(pie_actor_config(cfg), env)
 
 
 def random_obs(env, steps: int, seed: int) -> TensorDict:
@@ -195,26 +193,25 @@ def pie_run(tmp_path_factory: pytest.TempPathFactory):
 def test_a_short_training_on_gaps_and_steps_raises_the_reward_and_the_estimate_improves(pie_run) -> None:
     curves = read_run_scalars(run_segments(pie_run))
     tracking, length = curves["Episode_Reward/track_lin_vel_xy"], curves["Train/mean_episode_length"]
-    assert _mean(tracking[-5:]) > 3.0 * tracking[0][1], tracking
-    assert _mean(length[-5:]) > 2.0 * length[0][1], length
+    assert curve_mean(tracking[-5:]) > 3.0 * tracking[0][1], tracking
+    assert curve_mean(length[-5:]) > 2.0 * length[0][1], length
     # The velocity estimate against a predictor of zero, on the rollouts (its MSE alone grows as the
     # robot learns to move faster).
     velocity, zero = curves["Loss/estimator_velocity"], curves["Loss/estimator_velocity_zero"]
-    first, last = _mean(velocity[:5]) / _mean(zero[:5]), _mean(velocity[-5:]) / _mean(zero[-5:])
+    first, last = (
+        curve_mean(velocity[:5]) / curve_mean(zero[:5]),
+        curve_mean(velocity[-5:]) / curve_mean(zero[-5:]),
+    )
     # Measured at this seed (2026-12-21): tracking term 0.028 -> 0.129, episode length 108 -> 326
     # steps, velocity MSE over the zero predictor's 0.58 -> 0.33.
     assert last < 0.5 and last < 0.75 * first, (first, last)
-
-
-def _mean(points: list[tuple[int, float]]) -> float:
-    return float(np.mean([v for _, v in points]))
 
 
 @pytest.mark.slow
 def test_the_evaluator_walks_the_trained_policy_over_gaps(pie_run, capsys) -> None:
     policy = export_run(pie_run)
     out = pie_run / "track"
-    assert main(["eval", str(policy), "--track", "gaps", "high_steps", "--out", str(out)]) == 0
+    assert main(["eval", str(policy), "--track", "gaps", "high_steps", "--no-video", "--out", str(out)]) == 0
     report = json.loads((out / "track_report.json").read_text())
     assert [w["terrain"] for w in report["tracks"]] == ["gaps", "high_steps"]
     assert all(w["distance_m"] != 0.0 and "stepped_off" in w for w in report["tracks"]), report

@@ -397,6 +397,39 @@ def test_a_step_into_a_pit_ends_the_walk_as_a_fall() -> None:
     assert len(TR.colliding_robot_geoms(robot.model)) == 2  # the box and the foot, not the visual one
 
 
+def test_a_course_of_one_stone_size_has_those_stones_on_every_tile() -> None:
+    """`course_terrain` with equal difficulty ends: every tile has the same side and gap (the
+    stones' success table at one size); the sizes' refusals are one line each."""
+    settings = TR.TrackSettings(
+        types=["stepping_stones"],
+        num_tiles=3,
+        difficulty_range=(0.0, 0.0),
+        terrain=TR.course_terrain(0.2, 0.15),
+    )
+    cfg = TR.track_config("stepping_stones", settings)
+    assert TR.physical_difficulty(cfg, "stepping_stones", 0.0) == {"stone_side_m": 0.2, "stone_gap_m": 0.15}
+    grid = TerrainGrid.track(cfg, "stepping_stones", num_tiles=3, difficulty_range=(0.0, 0.0))
+    tile = round(cfg.tile_size_m / cfg.horizontal_scale_m)
+    rows = [grid.heights[grid.border_cells + i * tile : grid.border_cells + (i + 1) * tile] for i in range(3)]
+    pits = [r == DEPTH for r in rows]  # the same 15 cm gaps around 20 cm stones on every tile
+    assert pits[0].any() and all(np.array_equal(p, pits[0]) for p in pits[1:])
+    for bad, words in (
+        ({"difficulty_range": (0.5, 0.2)}, "difficulty range"),
+        ({"difficulty_range": (0.0, 2.0)}, "difficulty range"),
+        ({"terrain": {"stone_size": 0.2}}, "not a size of the terrain"),
+        ({"terrain": {"tile_size_m": 9.0}}, "not a size of the terrain"),  # the track's own
+        ({"terrain": {"stone_min_side_m": -0.1}}, "must be a finite number >= 0"),
+    ):
+        with pytest.raises(UserError, match=words) as err:
+            TR.TrackSettings(types=["stepping_stones"], **bad)
+        assert "\n" not in str(err.value)
+    inverted = TR.TrackSettings(types=["stepping_stones"], terrain={"stone_min_side_m": 0.6})  # min > max
+    with pytest.raises(UserError, match="the stepping_stones track cannot be built: stone_min_side_m"):
+        TR.walk_track(
+            REPO / "assets/policies/velocity_flat_quadruped/policy.onnx", None, "stepping_stones", inverted
+        )
+
+
 def test_a_flat_ground_policy_steps_off_the_stepping_stones() -> None:
     """End to end on the shipped blind flat-ground quadruped: it wedges a foot into the first 5 cm
     cracks, and the walk ends right there as a fall (not at the time limit)."""
@@ -404,4 +437,5 @@ def test_a_flat_ground_policy_steps_off_the_stepping_stones() -> None:
     settings = TR.TrackSettings(types=["stepping_stones"], num_tiles=2)
     walk = TR.walk_track(policy, None, "stepping_stones", settings)
     assert walk["terrain"] == "stepping_stones" and walk["stepped_off"] and walk["outcome"] == "fell"
+    assert not walk["crossed"]
     assert walk["distance_m"] < 4.0 and walk["difficulty_passed"] is None

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import small_config
+from conftest import curve_mean, small_config
 
 from legged_rl.eval.sim2sim import EvalSettings, evaluate
 from legged_rl.export.onnx_export import export_run
@@ -86,10 +86,6 @@ def test_mixed_precision_reaches_rsl_rl_ppo(tmp_path: Path) -> None:
         assert runner.alg.use_mixed_precision is mixed
 
 
-def _mean(points: list[tuple[int, float]]) -> float:
-    return float(np.mean([v for _, v in points]))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("mixed_precision", [False, True], ids=["float32", "bfloat16"])
 def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path, mixed_precision: bool) -> None:
@@ -104,8 +100,8 @@ def test_default_task_learns_then_exports_and_evaluates(tmp_path: Path, mixed_pr
     tracking = curves["Episode_Reward/track_lin_vel_xy"]
     # Measured at this seed (ppo_small, 2026-12-21): mean episode reward -0.9 -> 7.3, tracking term
     # 0.002 -> 0.68 in float32; -0.9 -> 8.0 and 0.002 -> 0.74 under bfloat16 autocast (2026-12-21).
-    assert _mean(reward[-5:]) > reward[0][1] + 3.0, reward
-    assert _mean(tracking[-5:]) > 5.0 * tracking[0][1], tracking
+    assert curve_mean(reward[-5:]) > reward[0][1] + 3.0, reward
+    assert curve_mean(tracking[-5:]) > 5.0 * tracking[0][1], tracking
 
     policy = export_run(run)
     report = evaluate(

@@ -49,14 +49,17 @@ FIELD_SINCE = {
     "success": 5,
 }
 """The version that added each field with a default; a file of that version or later must carry it."""
-OPTIONAL_FIELDS = ("backward", "prompts", "height_map", "recurrent_state")
+OPTIONAL_FIELDS = ("backward", "prompts", "height_map", "recurrent_state", "diagnostics")
 """Fields added to v5 later (with the FB export and its `prompt` command kind; the elevation map; a
-recurrent policy's state):
+recurrent policy's state; outputs for people to look at):
 written by every export since, read as {} where absent (earlier v5 files); readers that predate them
 ignore the keys (and refuse the `prompt` kind, or the map terms, as unknown)."""
 HEIGHT_MAP_KEYS = ("points", "shape", "offset_m", "ray_start_m", "max_range_m", "fill_m")
 RECURRENT_STATE_KEYS = ("input", "output", "size")
 MAX_STATE_SIZE = 65536
+DIAGNOSTIC_KINDS = ("map_attention",)
+"""What a `diagnostics` output may be: `map_attention`, (1, H·W) weights over the height map's points
+(summing to 1, row by row as `height_map.points`): where the policy looks, drawn in the eval video."""
 """A recurrent state wider than this is refused (no policy here comes near; a corrupt file might)."""
 HELD_JOINTS_MODES = ("welded", "servoed")
 """How training held the `held_joints`: welded at `target_pos` (no dofs), or servoed there by PD."""
@@ -137,6 +140,10 @@ class Contract:
     """A recurrent policy's memory (PIE's GRU): {input, output, size}: the graph's input named `input`
     takes a (1, size) float32 state, zeros at each episode start, and its output named `output` is the
     state to feed at the next control step. {} for a policy without memory. (v5, optional.)"""
+    diagnostics: dict = field(default_factory=dict)
+    """Graph outputs for people, not for the motors: {kind (one of DIAGNOSTIC_KINDS): output name},
+    after `actions` (and `estimate`), before a recurrent state, in this order. {} for none. (v5,
+    optional.)"""
     prompts: dict = field(default_factory=dict)
     """A `prompt` policy's prompts by name: {kind: "reward" | "goal" | "motion", z: [d floats] ([[d
     floats] x T] for motion), source: {...}, reward: {function, params} (reward prompts only),
@@ -236,6 +243,7 @@ class Contract:
         validate_privileged(self.privileged)
         validate_height_map(self.height_map, [t["name"] for t in self.observation])
         validate_recurrent_state(self.recurrent_state)
+        validate_diagnostics(self.diagnostics, self.height_map, self.recurrent_state)
         schema = validate_command(self.command)
         if self.held_joints_mode not in (*HELD_JOINTS_MODES, ""):
             raise ContractError(
@@ -355,6 +363,29 @@ def validate_recurrent_state(block: object) -> None:
         size,
         f"a whole number in [1, {MAX_STATE_SIZE}]",
     )
+
+
+def validate_diagnostics(block: object, height_map: dict, state: dict) -> None:
+    """{} or {kind in DIAGNOSTIC_KINDS: a tensor name no other input or output has}; `map_attention`
+    needs the map it weighs."""
+    if block == {}:
+        return
+    if not isinstance(block, dict) or not block or not set(block) <= set(DIAGNOSTIC_KINDS):
+        raise ContractError(
+            f"contract 'diagnostics' is {short(block)}; it must be {{}} or map some of {DIAGNOSTIC_KINDS}"
+            " to output names"
+        )
+    taken = {"obs", "z", "actions", "estimate", *(state.get(k) for k in ("input", "output") if state)}
+    names = list(block.values())
+    for kind, name in block.items():
+        require(
+            isinstance(name, str) and name != "" and name not in taken and names.count(name) == 1,
+            f"diagnostics.{kind}",
+            name,
+            f"a tensor name of its own (not one of {sorted(n for n in taken if n)})",
+        )
+    if "map_attention" in block and not height_map:
+        raise ContractError("contract 'diagnostics' has map_attention but no 'height_map' for it to weigh")
 
 
 def validate_reset(block: object) -> None:

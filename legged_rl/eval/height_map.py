@@ -41,6 +41,9 @@ class MapCaster:
         collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
         self.geoms = np.flatnonzero((model.geom_bodyid == 0) & collides)
         self.is_hfield = model.geom_type[self.geoms] == mujoco.mjtGeom.mjGEOM_HFIELD
+        self.last_points = np.zeros((len(self.points), 3))
+        """(P, 3) the last cast's map as the policy read it: each point's x, y and surface height."""
+        self.last_hit = np.zeros(len(self.points), dtype=bool)
 
     def reset(self, episode: int) -> None:
         """A new episode: its drift, and the generator of its dropout and noise (seeded by `episode`)."""
@@ -57,7 +60,11 @@ class MapCaster:
             hit = hit & (self.rng.random(hit.shape) >= self.dropout)
         if self.noise_m > 0:
             surface = surface + self.rng.uniform(-1.0, 1.0, surface.shape) * self.noise_m
-        return surface + self.drift[2], hit
+        surface = surface + self.drift[2]
+        xy = ray_xy(base_pos, base_quat, self.points)  # where the map says its points are
+        self.last_points = np.column_stack([xy, surface])
+        self.last_hit = hit
+        return surface, hit
 
     def _cast(
         self, data: mujoco.MjData, base_pos: np.ndarray, base_quat: np.ndarray, offset_xy: np.ndarray

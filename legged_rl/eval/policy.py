@@ -49,6 +49,7 @@ def load_policy(policy_path: Path) -> tuple[ort.InferenceSession, Contract]:
             raise ContractError(f"observation term '{term['name']}' is unknown to this evaluator")
     check_extra_inputs(session, contract)
     check_state_output(session, contract)
+    check_diagnostic_outputs(session, contract)
     for term in contract.estimates:
         if term["name"] not in eval_obs.TRUTH_TERMS:
             raise ContractError(f"estimate term '{term['name']}' is unknown to this evaluator")
@@ -102,6 +103,19 @@ def check_state_output(session: ort.InferenceSession, contract: Contract) -> Non
         )
 
 
+def check_diagnostic_outputs(session: ort.InferenceSession, contract: Contract) -> None:
+    """Each `diagnostics` output is the graph's, as wide as its kind says (`map_attention`: one
+    weight per map point)."""
+    outputs = {o.name: o.shape[-1] for o in session.get_outputs()}
+    for kind, name in contract.diagnostics.items():
+        width = contract.height_map["shape"][0] * contract.height_map["shape"][1]
+        if outputs.get(name) != width:
+            raise ContractError(
+                f"the contract's {kind} output {name} of {width} features is not in the ONNX graph"
+                f" (outputs: {outputs})"
+            )
+
+
 class Policy:
     """`reset` at an episode start, then each control step t `act(observe(state), t)`."""
 
@@ -124,10 +138,15 @@ class Policy:
         self.estimate: np.ndarray | None = None
         """The policy's last `estimate` output, unscaled (None for a policy without one)."""
         self._estimate_scale = np.concatenate([np.full(t["size"], t["scale"]) for t in c.estimates] or [[]])
+        names = [o.name for o in self.session.get_outputs()]
+        self._attention_index = names.index(c.diagnostics["map_attention"]) if c.diagnostics else None
+        self.map_attention: np.ndarray | None = None
+        """(H·W,) the policy's last weights over its map points, for a policy that outputs them."""
 
     def reset(self) -> None:
         self._history_fresh = True
         self.estimate = None
+        self.map_attention = None
         self.state[:] = 0.0
 
     def observe(self, state: eval_obs.RobotState) -> np.ndarray:
@@ -164,6 +183,8 @@ class Policy:
             raise ContractError(f"{self.path} output a non-finite action or estimate at step {step}")
         if self.contract.estimates:
             self.estimate = outputs[1][0].astype(np.float64) / self._estimate_scale
+        if self._attention_index is not None:
+            self.map_attention = outputs[self._attention_index][0].astype(np.float64)
         return outputs[0][0].astype(np.float64)
 
     def true_estimates(self, state: eval_obs.RobotState) -> np.ndarray:

@@ -30,7 +30,7 @@ from legged_rl.eval.prompt import GOAL_THRESHOLD, prompt_params, prompt_z
 from legged_rl.eval.robot import Robot, contract_model
 from legged_rl.eval.rollout import VideoRecorder, rollout, summarise
 from legged_rl.eval.scorers import EffortScorer, EstimateScorer, SurvivalScorer, estimate_errors
-from legged_rl.eval.video import video_partial
+from legged_rl.eval.video import aborted_on_error, map_attention_markers, video_partial
 from legged_rl.logging.mcap_log import McapLog
 from legged_rl.sim.model import PACKAGE_SCHEME, REPO_ROOT, ModelError
 from legged_rl.terrain import TerrainGrid
@@ -249,24 +249,20 @@ def evaluate(
         ghost = lambda: schedule.reference_qpos(sim.robot)  # noqa: E731
         video = VideoRecorder(sim.robot, out_dir / VIDEO, 30, 640, 480, ghost=ghost)
     elif settings.video:
-        video = VideoRecorder(sim.robot, out_dir / VIDEO, settings.video_fps, 640, 480)
-    try:
-        with atomic_output(mcap_path) as tmp, McapLog(tmp) as log:
-            episodes = rollout(
-                sim.policy,
-                sim.robot,
-                schedule,
-                scorers,
-                episodes=settings.episodes,
-                seed=settings.seed,
-                max_steps=max_steps,
-                log=log,
-                video=video,
-            )
-    except BaseException:
-        if video is not None:
-            video.abort()  # its partial file goes too
-        raise
+        markers = map_attention_markers(sim.policy, sim.robot)  # where an attention policy looks
+        video = VideoRecorder(sim.robot, out_dir / VIDEO, settings.video_fps, 640, 480, markers=markers)
+    with aborted_on_error(video), atomic_output(mcap_path) as tmp, McapLog(tmp) as log:
+        episodes = rollout(
+            sim.policy,
+            sim.robot,
+            schedule,
+            scorers,
+            episodes=settings.episodes,
+            seed=settings.seed,
+            max_steps=max_steps,
+            log=log,
+            video=video,
+        )
     video_path = video.finish() if video is not None else None
     remove_stale_outputs(out_dir, {REPORT, ROLLOUT, VIDEO} if video_path else {REPORT, ROLLOUT})
     report = {

@@ -15,7 +15,7 @@ base height or tilt says so (over a pit a base reads tall: its height is taken a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import mujoco
@@ -39,6 +39,7 @@ from legged_rl.eval.sim2sim import (
     write_report,
 )
 from legged_rl.eval.velocity import HeadingSchedule, VelocityScorer
+from legged_rl.eval.video import VideoRecorder, aborted_on_error, map_attention_markers
 from legged_rl.terrain import TILE_FUNCTIONS, TerrainConfig, TerrainGrid, tiles
 
 
@@ -64,6 +65,13 @@ class TrackSettings:
     map_dropout: float = 0.0
     map_drift_m: float = 0.0
     """An elevation-map policy's map errors on the walk (`Perturbation`'s): the robustness of the map."""
+    difficulty_range: tuple[float, float] = (0.0, 1.0)
+    """The first and last tiles' difficulty; equal ends give a course of one difficulty."""
+    terrain: dict[str, float] = field(default_factory=dict)
+    video: bool = False
+    """Film each walk (`track_<type>.mp4` beside the report), an attention policy's map weights drawn."""
+    """TerrainConfig sizes for the track, e.g. a stone side and gap of its own (the same min and max:
+    `course_terrain`) for a success rate at one stone size."""
 
     def __post_init__(self) -> None:
         """Refuse in one line what would crash the walk, never end it, or build a huge height field."""
@@ -87,6 +95,24 @@ class TrackSettings:
             if not (is_number(getattr(self, name)) and getattr(self, name) >= 0):
                 raise UserError(f"track {name} is {getattr(self, name)!r}; it must be a finite number >= 0")
         check_duration(self.time_limit_s, "the walk's time limit (twice the track's length over the speed)")
+        lo_hi = self.difficulty_range
+        if not (
+            isinstance(lo_hi, (tuple, list))
+            and len(lo_hi) == 2
+            and all(is_number(d) for d in lo_hi)
+            and 0 <= lo_hi[0] <= lo_hi[1] <= 1
+        ):
+            raise UserError(
+                f"track difficulty range is {lo_hi!r}; it must be [lo, hi] with 0 <= lo <= hi <= 1"
+            )
+        sizes = {f.name for f in fields(TerrainConfig) if f.type == "float"} - TRACK_OWN_FIELDS
+        for key, value in dict(self.terrain).items():
+            if key not in sizes:
+                raise UserError(
+                    f"track terrain key {key!r} is not a size of the terrain; known: {sorted(sizes)}"
+                )
+            if not (is_number(value) and value >= 0):
+                raise UserError(f"track terrain {key} is {value!r}; it must be a finite number >= 0")
         for kind in self.types:
             check_track_size(kind, self)
         try:
@@ -108,6 +134,10 @@ MAX_TRACK_VERTICES = (MAX_TILES * 200 + 100) * (200 + 100)
 """Bounds on the track: its height field has (tiles x size + 2 x 5 m border) / scale x (size + 10 m)
 / scale vertices; at most what 100 tiles of 20 m at TerrainConfig's 0.1 m scale have (6 million;
 at the fine scale, fewer or smaller tiles)."""
+TRACK_OWN_FIELDS = frozenset(
+    {"tile_size_m", "horizontal_scale_m", "platform_size_m", "promote_fraction", "demote_fraction"}
+)
+"""TerrainConfig numbers a track sets itself (or that only a training curriculum reads)."""
 FINE_SCALE_M = 0.025
 """Spacing of the height samples on a track of a `FINE_TYPES` type: the stepping stones' 12.5 cm to
 50 cm and the gaps' 5 cm (their default ranges) are whole multiples of it, and a pit's wall, which
@@ -131,7 +161,18 @@ def track_config(kind: str, settings: TrackSettings) -> TerrainConfig:
         platform_size_m=1.0,
         seed=settings.seed,
         horizontal_scale_m=scale,
+        **{k: float(v) for k, v in settings.terrain.items()},
     )
+
+
+def course_terrain(stone_side_m: float, stone_gap_m: float) -> dict[str, float]:
+    """`TrackSettings.terrain` for stepping stones of one side and gap on every tile."""
+    return {
+        "stone_min_side_m": stone_side_m,
+        "stone_max_side_m": stone_side_m,
+        "stone_min_gap_m": stone_gap_m,
+        "stone_max_gap_m": stone_gap_m,
+    }
 
 
 def check_track_size(kind: str, settings: TrackSettings) -> None:
@@ -212,9 +253,11 @@ class TrackProgressScorer(Scorer):
 
     def score(self, episode: Episode) -> dict:
         passed = float(self.grid.difficulty_passed(self.x_m))
+        outcome = "fell" if self.stepped_off else episode.outcome
         return {
             "terrain": self.kind,
-            "outcome": "fell" if self.stepped_off else episode.outcome,
+            "outcome": outcome,
+            "crossed": outcome == "finished",  # the end reached, with no fall or step off
             "stepped_off": self.stepped_off,
             "distance_m": self.x_m,
             "difficulty_passed": None if np.isnan(passed) else passed,
@@ -234,13 +277,21 @@ class TrackSchedule(HeadingSchedule):
         return self.progress.stepped_off or super().done(robot)
 
 
-def walk_track(policy: Path, model: str | Path | None, kind: str, settings: TrackSettings) -> dict:
-    """One walk along a track of `kind` tiles; the furthest difficulty passed and why it stopped."""
+def walk_track(
+    policy: Path, model: str | Path | None, kind: str, settings: TrackSettings, video_path: Path | None = None
+) -> dict:
+    """One walk along a track of `kind` tiles; the furthest difficulty passed and why it stopped;
+    filmed to `video_path` if given."""
     if kind not in TILE_FUNCTIONS:
         raise UserError(f"unknown track type '{kind}'; known: {', '.join(sorted(TILE_FUNCTIONS))}")
     check_track_size(kind, settings)
     cfg = track_config(kind, settings)
-    grid = TerrainGrid.track(cfg, kind, num_tiles=settings.num_tiles)
+    try:
+        grid = TerrainGrid.track(
+            cfg, kind, num_tiles=settings.num_tiles, difficulty_range=tuple(settings.difficulty_range)
+        )
+    except ValueError as err:  # the tile functions' own checks on the sizes
+        raise UserError(f"the {kind} track cannot be built: {err}") from err
     errors = Perturbation(
         map_noise_m=settings.map_noise_m, map_dropout=settings.map_dropout, map_drift_m=settings.map_drift_m
     )
@@ -257,18 +308,32 @@ def walk_track(policy: Path, model: str | Path | None, kind: str, settings: Trac
     progress = TrackProgressScorer(grid, cfg, kind)
     schedule = TrackSchedule(progress, settings.speed_mps, settings.heading_gain, end_x)
     scorers = [progress, VelocityScorer(), EstimateScorer()]
-    [walk] = rollout(
-        sim.policy,
-        sim.robot,
-        schedule,
-        scorers,
-        episodes=1,
-        seed=settings.seed,
-        max_steps=max(1, int(round(2.0 * (end_x / settings.speed_mps) / dt))),  # no walk of 0 steps
-        pushes=pushes,
-    )
+    markers = map_attention_markers(sim.policy, sim.robot)
+    video = VideoRecorder(sim.robot, video_path, 30, markers=markers) if video_path is not None else None
+    with aborted_on_error(video):
+        [walk] = rollout(
+            sim.policy,
+            sim.robot,
+            schedule,
+            scorers,
+            episodes=1,
+            seed=settings.seed,
+            max_steps=max(1, int(round(2.0 * (end_x / settings.speed_mps) / dt))),  # no walk of 0 steps
+            pushes=pushes,
+            video=video,
+        )
     progress, velocity, estimate = walk.scores
-    return {**progress, "lin_vel_rmse_mps": velocity["lin_vel_rmse_mps"], "pushes": walk.pushes, **estimate}
+    filmed = {}
+    if video is not None:
+        done = video.finish()
+        filmed = {"video": done.name if done else None, "video_note": video.note}
+    return {
+        **progress,
+        "lin_vel_rmse_mps": velocity["lin_vel_rmse_mps"],
+        "pushes": walk.pushes,
+        **estimate,
+        **filmed,
+    }
 
 
 def evaluate_track(
@@ -277,7 +342,12 @@ def evaluate_track(
     """Walk every track type; write track_report.json next to the other reports."""
     settings = settings or TrackSettings()
     check_out_dir(out_dir)
-    walks = [walk_track(policy, model, kind, settings) for kind in settings.types]
+    if settings.video:
+        make_out_dir(out_dir)
+    walks = [
+        walk_track(policy, model, kind, settings, out_dir / f"track_{kind}.mp4" if settings.video else None)
+        for kind in settings.types
+    ]
     make_out_dir(out_dir)
     report = {
         "policy": report_name(policy, out_dir),

@@ -10,10 +10,11 @@ no video. Frames go to ffmpeg as they are rendered, so a long episode does not s
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,6 +154,32 @@ def filmed_radius(model: mujoco.MjModel, data: mujoco.MjData, centre: np.ndarray
     return float(reach.max())
 
 
+def map_attention_markers(policy, robot: Robot) -> Callable[[], tuple[np.ndarray, np.ndarray] | None] | None:
+    """The `markers` of a policy that outputs its weights over the map (`diagnostics.map_attention`):
+    its last weights at the points of the map it read; None for any other policy."""
+    if "map_attention" not in policy.contract.diagnostics or robot.map_caster is None:
+        return None
+
+    def markers() -> tuple[np.ndarray, np.ndarray] | None:
+        if policy.map_attention is None:  # no step taken yet
+            return None
+        known = robot.map_caster.last_hit
+        return robot.map_caster.last_points[known], policy.map_attention[known]
+
+    return markers
+
+
+@contextlib.contextmanager
+def aborted_on_error(video: VideoRecorder | None) -> Iterator[None]:
+    """Around a filmed rollout: if it fails, the video's encoder stops and its partial file goes."""
+    try:
+        yield
+    except BaseException:
+        if video is not None:
+            video.abort()
+        raise
+
+
 def video_partial(path: Path) -> Path:
     """Where the video is encoded before its rename: hidden, and ending in .mp4 for ffmpeg."""
     return path.with_name(f".{path.stem}.tmp.mp4")
@@ -170,11 +197,15 @@ class VideoRecorder:
         height: int = 480,
         ghost: Callable[[], np.ndarray] | None = None,
         look: VideoLook | None = None,
+        markers: Callable[[], tuple[np.ndarray, np.ndarray] | None] | None = None,
     ) -> None:
         self.robot, self.path, self.fps = robot, Path(path), fps
         self.look = look or VideoLook()
         self.ghost = ghost
         """Returns a qpos drawn as a translucent second robot in every frame (a tracker's reference)."""
+        self.markers = markers
+        """Returns (points (P, 3), weights (P,)) drawn as dots, larger and redder where the weight is
+        higher (an attention policy's map weights: `map_attention_markers`), or None for none."""
         self.note = "ok"
         self.frames_written = 0
         self._size = (width, height)
@@ -250,6 +281,8 @@ class VideoRecorder:
         self.renderer.update_scene(d, camera=self.camera.follow(centre, radius, heading))
         if self._ghost_data is not None:
             self._add_ghost()
+        if self.markers is not None:
+            self._add_markers()
         frame = self.renderer.render().copy()
         self._draw_hud(frame, time_s)
         return frame
@@ -261,6 +294,28 @@ class VideoRecorder:
         mujoco.mjv_addGeoms(self.model, self._ghost_data, option, perturb, dynamic, scene)
         for i in range(first, scene.ngeom):
             scene.geoms[i].rgba[:] = (0.3, 0.6, 1.0, 0.35)
+
+    def _add_markers(self) -> None:
+        drawn = self.markers()
+        if drawn is None:
+            return
+        points, weights = drawn
+        scene = self.renderer.scene
+        share = weights / max(float(weights.max()), 1e-12)  # 1 at the point it looks at most
+        for point, w in zip(points, share, strict=True):
+            if scene.ngeom >= scene.maxgeom:
+                break
+            radius = 0.006 + 0.018 * float(np.sqrt(w))
+            rgba = np.array([0.2 + 0.8 * w, 0.7 * (1.0 - w), 1.0 - w, 0.35 + 0.65 * w], dtype=np.float32)
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([radius, 0.0, 0.0]),
+                point + np.array([0.0, 0.0, radius]),
+                np.eye(3).reshape(-1),
+                rgba,
+            )
+            scene.ngeom += 1
 
     def _draw_hud(self, frame: np.ndarray, time_s: float) -> None:
         if self._velocity_hud:

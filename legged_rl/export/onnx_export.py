@@ -210,11 +210,13 @@ def export_policy(actor: MLPModel, contract: Contract, out: Path) -> None:
     graph = actor.as_onnx(verbose=False).eval()
     # A graph with memory (PIE's GRU) says so; the contract records it for the evaluator.
     state = dict(getattr(graph, "recurrent_state", {}))
-    contract = replace(contract, recurrent_state=state)
+    # ...and so does one with outputs for people to look at (the attention actor's map weights).
+    diagnostics = dict(getattr(graph, "diagnostics", {}))
+    contract = replace(contract, recurrent_state=state, diagnostics=diagnostics)
     contract.validate()
     output_names = list(getattr(graph, "output_names", ["actions"]))
     expected = ["actions", "estimate"] if contract.estimates else ["actions"]
-    expected += [state["output"]] if state else []
+    expected += list(diagnostics.values()) + ([state["output"]] if state else [])
     if output_names != expected:
         raise RuntimeError(f"policy graph outputs {output_names}; the contract promises {expected}")
     inputs = {"obs": contract.obs_dim, **({state["input"]: state["size"]} if state else {})}

@@ -46,15 +46,29 @@ class SingleQueryAttention(nn.Module):
         nn.init.xavier_uniform_(self.in_proj_weight)  # nn.MultiheadAttention's initialisation
         nn.init.zeros_(self.out_proj.bias)
 
-    def forward(self, query: torch.Tensor, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """query (N, E), tokens (N, P, E) -> (output (N, E), weights averaged over heads (N, P))."""
+    def forward(
+        self,
+        query: torch.Tensor,
+        tokens: torch.Tensor,
+        token_map: tuple[torch.Tensor, torch.Tensor] | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """query (N, E), tokens (N, P, E) -> (output (N, E), weights averaged over heads (N, P)).
+
+        With `token_map` (A (E, S), c (E)) the tokens come narrower, (N, P, S), and stand for
+        A s + c: the logits are s·(Aᵀ u_h) (c·u_h cancels) and the pooled token A (Σ_p a_hp s_p) + c,
+        so the E-wide tokens are never formed (the map encoder's last 1 x 1 layer is such an A).
+        """
         e, h, d = self.embed_dim, self.num_heads, self.head_dim
         w_q, w_k, w_v = self.in_proj_weight.split(e)
         b_q, _, b_v = self.in_proj_bias.split(e)
         q = (query @ w_q.T + b_q).reshape(-1, h, d) / d**0.5  # (N, h, d)
         u = torch.einsum("nhd,hde->nhe", q, w_k.reshape(h, d, e))  # (N, h, E)
-        weights = torch.softmax(torch.einsum("npe,nhe->nhp", tokens, u), dim=-1)  # (N, h, P)
-        pooled = torch.einsum("nhp,npe->nhe", weights, tokens)  # (N, h, E)
+        if token_map is not None:
+            u = u @ token_map[0]  # (N, h, S)
+        weights = torch.softmax(torch.einsum("nps,nhs->nhp", tokens, u), dim=-1)  # (N, h, P)
+        pooled = torch.einsum("nhp,nps->nhs", weights, tokens)  # (N, h, S)
+        if token_map is not None:
+            pooled = pooled @ token_map[0].T + token_map[1]  # (N, h, E)
         heads = torch.einsum("nhe,hde->nhd", pooled, w_v.reshape(h, d, e)) + b_v.reshape(h, d)
         return self.out_proj(heads.reshape(-1, e)), weights.mean(dim=1)
 
@@ -94,14 +108,28 @@ class MapAttentionEncoder(nn.Module):
 
     def tokens(self, map_flat: torch.Tensor) -> torch.Tensor:
         """(N, H·W, E) one token per map point: CNN features, then x, y and the point's height."""
-        n = map_flat.shape[0]
-        grid = map_flat.reshape(n, self.channels, *self.shape)
-        features = self.cnn(grid).flatten(2).transpose(1, 2)
-        xyz = torch.cat([self.points_xy.expand(n, -1, -1), grid[:, 0].reshape(n, -1, 1)], dim=-1)
+        hidden, xyz = self._hidden_and_xyz(map_flat)
+        last = self.cnn[-1]
+        features = hidden @ last.weight.flatten(1).T + last.bias
         return torch.cat([features, xyz], dim=-1)
 
     def forward(self, proprio: torch.Tensor, map_flat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.attention(self.query(proprio), self.tokens(map_flat))
+        # The tokens are a linear map of [last hidden CNN layer, x, y, height] (the 1 x 1 layer, and
+        # the identity on x, y, height): attention runs on those narrower vectors, the same result
+        # (tested) for about a third of the encoder's update time (docs/perception.md).
+        hidden, xyz = self._hidden_and_xyz(map_flat)
+        last = self.cnn[-1]
+        a = torch.block_diag(last.weight.flatten(1), torch.eye(3, dtype=hidden.dtype, device=hidden.device))
+        c = torch.cat([last.bias, last.bias.new_zeros(3)])
+        return self.attention(self.query(proprio), torch.cat([hidden, xyz], dim=-1), (a, c))
+
+    def _hidden_and_xyz(self, map_flat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(N, P, the last hidden CNN layer's channels), (N, P, 3): each point's x, y and height."""
+        n = map_flat.shape[0]
+        grid = map_flat.reshape(n, self.channels, *self.shape)
+        hidden = self.cnn[:-1](grid).flatten(2).transpose(1, 2)
+        xyz = torch.cat([self.points_xy.expand(n, -1, -1), grid[:, 0].reshape(n, -1, 1)], dim=-1)
+        return hidden, xyz
 
 
 class AttentionMapActor(MLPModel):
@@ -162,11 +190,13 @@ class AttentionMapActor(MLPModel):
 
 
 class _OnnxAttentionMap(nn.Module):
-    """The flat observation in, the mean action out (the contract's one-output graph)."""
+    """The flat observation in; the mean action out, and the weights over the map points (the
+    contract's `diagnostics`: the eval video draws them)."""
 
     is_recurrent = False
     input_names = ["obs"]
-    output_names = ["actions"]
+    output_names = ["actions", "map_attention"]
+    diagnostics = {"map_attention": "map_attention"}
 
     def __init__(self, model: AttentionMapActor) -> None:
         super().__init__()
@@ -176,11 +206,11 @@ class _OnnxAttentionMap(nn.Module):
         self.deterministic_output = model.distribution.as_deterministic_output_module()
         self.proprio_dim, self.input_size = model.proprio_dim, model.obs_dim
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         x = self.obs_normalizer(x)
         proprio = x[:, : self.proprio_dim]
-        feature, _ = self.encoder(proprio, x[:, self.proprio_dim :])
-        return self.deterministic_output(self.mlp(torch.cat([proprio, feature], dim=-1)))
+        feature, weights = self.encoder(proprio, x[:, self.proprio_dim :])
+        return self.deterministic_output(self.mlp(torch.cat([proprio, feature], dim=-1))), weights
 
     def get_dummy_inputs(self) -> tuple[torch.Tensor]:
         return (torch.zeros(1, self.input_size),)
