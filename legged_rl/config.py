@@ -278,6 +278,10 @@ class TaskConfig:
     """Registered reward terms (`legged_rl.terms.registry`; any task may name any of them), each
     `name: weight` or `name: {weight: W, params: {...}}`; the per-step reward is the weighted sum
     times the control dt. Terms with weight 0 are not computed."""
+    only_positive_rewards: bool = False
+    """Clip each step's summed reward, the `termination` term aside, at 0 (legged_gym's rule): early
+    on, when the penalties outweigh the tracking terms, ending an episode at once would otherwise
+    score best; the `termination` term is added after the clip, so a fall still costs that."""
     terminations: dict[str, Any] | None = None
     """Registered termination terms (`legged_rl.terms.registry`), each `name: {}` or
     `name: {params: {...}}`: any one that fires ends the episode (time-outs are not terminations).

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -45,7 +46,7 @@ MAP_ERRORS = [
 """Past training's (task attention_quadruped: noise 1 cm, dropout 2 %, drift 2 cm across, 2 cm up)."""
 
 
-def success_rate(policy: Path, side: float, gap: float, args: argparse.Namespace, **errors: float) -> dict:
+def success_rate(policy: Path, side: float, gap: float, args: argparse.Namespace, errors: dict) -> dict:
     walks, settings = [], None
     for seed in range(args.episodes):
         settings = TrackSettings(
@@ -120,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--speed", type=float, default=0.5, help="forward speed command, m/s")
     p.add_argument("--robustness", action="store_true", help="also walk the target stones with a worse map")
     p.add_argument("--target", type=float, nargs=2, default=[0.2, 0.15], metavar=("SIDE", "GAP"))
+    p.add_argument("--jobs", type=int, default=1, help="walks run side by side in this many processes")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     try:
@@ -129,25 +131,33 @@ def main(argv: list[str] | None = None) -> int:
             if not (sep and name and Path(path).is_file()):
                 raise UserError(f"'{item}' is not NAME=POLICY with POLICY an exported policy file")
             policies[name] = Path(path)
-        results = {}
+        # Every (policy, cell, map errors) is one job: `--jobs` processes walk them side by side.
+        jobs = []
         for name, policy in policies.items():
-            start = time.perf_counter()
-            grid = [success_rate(policy, s, g, args) for g in args.gaps for s in args.sides]
-            result = {"policy": str(policy), "grid": grid}
+            jobs += [(name, "grid", policy, s, g, {}) for g in args.gaps for s in args.sides]
             if args.robustness and has_map(policy):
                 side, gap = args.target
-                result["robustness"] = [success_rate(policy, side, gap, args)] + [
-                    success_rate(policy, side, gap, args, **errors) for errors in MAP_ERRORS
-                ]
-            result["eval_seconds"] = round(time.perf_counter() - start, 1)
-            results[name] = result
-            print(f"{name}: {[c['success'] for c in grid]} ({result['eval_seconds']} s)", flush=True)
+                jobs += [(name, "robustness", policy, side, gap, e) for e in [{}, *MAP_ERRORS]]
+        start = time.perf_counter()
+        calls = [(*job[2:5], args, job[5]) for job in jobs]
+        if args.jobs > 1:
+            with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+                cells = pool.starmap(success_rate, calls)
+        else:
+            cells = [success_rate(*call) for call in calls]
+        results = {name: {"policy": str(policy), "grid": []} for name, policy in policies.items()}
+        for (name, table, *_), cell in zip(jobs, cells, strict=True):
+            results[name].setdefault(table, []).append(cell)
+        for name, result in results.items():
+            print(f"{name}: {[c['success'] for c in result['grid']]}", flush=True)
+        results_seconds = round(time.perf_counter() - start, 1)
     except UserError as err:
         print(f"stones_sweep: {err}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     settings = {k: v for k, v in vars(args).items() if k not in ("policies", "out")}
-    (args.out / "stones.json").write_text(json.dumps({"settings": settings, "policies": results}, indent=1))
+    report = {"settings": settings, "eval_seconds": results_seconds, "policies": results}
+    (args.out / "stones.json").write_text(json.dumps(report, indent=1))
     (args.out / "stones.md").write_text(markdown(results, args.sides, args.gaps))
     plot(results, args.sides, args.gaps, args.out / "stones.png")
     print((args.out / "stones.md").read_text())

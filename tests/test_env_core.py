@@ -149,3 +149,31 @@ def test_further_observation_groups_come_from_config(cfg) -> None:
     env = make_env(cfg)
     obs = env.get_observations()
     assert obs["reference"].shape == (env.num_envs, env.num_actions + 3)
+
+
+def test_only_positive_rewards_clips_the_step_sum_but_not_the_fall() -> None:
+    """legged_gym's rule: each step's summed terms, `termination` aside, clipped at 0, then the fall's
+    cost added; off by default (the same step then sums to a negative reward)."""
+    heavy = ["task.rewards.action_rate=-50.0", "task.rewards.termination=-10.0", "seed=3"]
+    rewards = {}
+    for clip in (False, True):
+        env = make_env(small_config(*heavy, f"task.only_positive_rewards={str(clip).lower()}"))
+        env.add_noise = False
+        g = torch.Generator().manual_seed(0)
+        actions = 3.0 * torch.randn(env.num_envs, env.num_actions, generator=g)
+        before = {k: v.clone() for k, v in env.episode_sums.items()}
+        _, reward, dones, _ = env.step(actions)
+        kept = ~dones.bool()
+        terms = {k: (env.episode_sums[k] - before[k])[kept] for k in before}
+        others = sum(v for k, v in terms.items() if k != "termination")
+        expected = (others.clamp(min=0.0) if clip else others) + terms["termination"]
+        torch.testing.assert_close(reward[kept].double(), expected, rtol=1e-5, atol=1e-6)
+        rewards[clip] = reward[kept]
+    assert (rewards[False] < 0).all() and (rewards[True] >= 0).all()
+    # A fall still costs `termination` under the clip: every env's step scored again as a fall.
+    before = {k: v.clone() for k, v in env.episode_sums.items()}
+    everyone = torch.ones(env.num_envs, dtype=torch.bool)
+    fell = env._reward(everyone, torch.zeros(env.num_envs, dtype=torch.bool))
+    cost = env.episode_sums["termination"] - before["termination"]
+    torch.testing.assert_close(cost, torch.full_like(cost, -10.0 * env.control_dt_s))
+    assert (fell - cost >= 0).all() and (fell < 0).any()

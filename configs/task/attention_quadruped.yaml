@@ -43,11 +43,13 @@ height_map:
 terminations:
   fall: {}
   stepped_into_gap: {}
-# The quadruped's rewards, with a termination 20x costlier: early on its penalties (-0.03 a step)
-# outweigh the tracking reward, and an episode that ends at once scores best; with -10 the attention
-# policy learnt to fall within 0.3 s in 30 iterations (64 envs, seed 1), with -200 it learnt to stay up.
-rewards:
-  termination: -200.0
+# The quadruped's rewards with legged_gym's only-positive rule: each step's sum, the termination term
+# aside, is clipped at 0. Early on the penalties (about -0.03 a step) outweigh the tracking reward;
+# without the clip, with termination -10 the attention policy learnt to fall within 0.3 s (30
+# iterations, 64 envs, seed 1), and with -200 every policy of this task learnt to stand still
+# (session 18, 600 iterations of 256 envs: in sim2sim on flat ground the blind one's speed error
+# was 0.76 m/s for commands of 0.3-0.8 m/s, and no policy moved 15 cm on any stone course).
+only_positive_rewards: true
 observations:
   policy:
     noise: true

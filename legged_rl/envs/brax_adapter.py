@@ -167,7 +167,10 @@ class BraxVelocityEnv(Env):
             value, info = _REWARDS[name](self, data, info, action, fell)
             terms[name] = value * weight * self.dt
         info["last_action"] = action
-        reward = sum(terms.values())
+        reward = sum(v for name, v in terms.items() if name != "termination")
+        if self.task.only_positive_rewards:  # as the native env: the clip leaves the fall's cost out
+            reward = jnp.maximum(reward, 0.0)
+        reward = reward + terms.get("termination", 0.0)
         # Wrappers add their own metrics (e.g. "reward"); keep them and update ours.
         metrics = {**state.metrics, **{f"reward/{name}": value for name, value in terms.items()}}
         obs = self._observe(data, info)

@@ -465,12 +465,18 @@ class LeggedEnv(VecEnv):
     def _reward(self, fell: torch.Tensor, exploded: torch.Tensor) -> torch.Tensor:
         self._fell = fell
         total = torch.zeros(self.num_envs, dtype=torch.float64)
+        fall_cost = torch.zeros(self.num_envs, dtype=torch.float64)
         for name, weight in self.reward_weights.items():  # weight-0 terms are not in here
             term = self.reward_terms[name](self) * weight * self.control_dt_s
             term = torch.where(exploded, 0.0, term)  # an exploded state's terms are garbage, not signal
             self.episode_sums[name] += term
-            total += term
-        return total
+            if name == "termination":
+                fall_cost += term
+            else:
+                total += term
+        if self.task_cfg.only_positive_rewards:
+            total = torch.clamp(total, min=0.0)
+        return total + fall_cost
 
     def _sensor_adr(self, names: list[str], dim: int) -> torch.Tensor:
         """sensordata columns of the named sensors: (len(names),) for scalars, else (len(names), dim)."""

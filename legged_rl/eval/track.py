@@ -106,7 +106,9 @@ class TrackSettings:
                 f"track difficulty range is {lo_hi!r}; it must be [lo, hi] with 0 <= lo <= hi <= 1"
             )
         sizes = {f.name for f in fields(TerrainConfig) if f.type == "float"} - TRACK_OWN_FIELDS
-        for key, value in dict(self.terrain).items():
+        if not isinstance(self.terrain, dict):
+            raise UserError(f"track terrain is {self.terrain!r}; it must map terrain sizes to numbers")
+        for key, value in self.terrain.items():
             if key not in sizes:
                 raise UserError(
                     f"track terrain key {key!r} is not a size of the terrain; known: {sorted(sizes)}"
