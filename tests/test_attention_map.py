@@ -107,7 +107,7 @@ def test_a_short_training_on_stepping_stones_raises_the_reward(attention_run) ->
     episode's summed reward falls meanwhile: longer episodes gather more of the penalties.)"""
     curves = read_run_scalars(run_segments(attention_run))
     tracking, length = curves["Episode_Reward/track_lin_vel_xy"], curves["Train/mean_episode_length"]
-    # Measured at this seed (2026-12-21): tracking term 0.010 -> 0.143, episode length 68 -> 325 steps.
+    # Measured at this seed (2026-12-21, only-positive rewards): tracking 0.013 -> 0.146, length 61 -> 322.
     assert curve_mean(tracking[-5:]) > 4.0 * tracking[0][1], tracking
     assert curve_mean(length[-5:]) > 3.0 * length[0][1], length
 
@@ -119,15 +119,17 @@ def test_the_export_is_the_actor_and_the_evaluator_walks_it_over_stones(attentio
     session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
     assert [o.name for o in session.get_outputs()] == ["actions", "map_attention"]
     # The evaluator builds the map with MuJoCo's rays on a stepping-stone track it made itself.
-    walk = walk_track(policy, None, "stepping_stones", TrackSettings(types=["stepping_stones"], num_tiles=2))
+    # Filmed (the map weights drawn), or a note saying why not; a short track: 8 s at most.
+    short = TrackSettings(types=["stepping_stones"], num_tiles=1, tile_size_m=2.0)
+    walk = walk_track(policy, None, "stepping_stones", short, attention_run / "walk.mp4")
     assert walk["terrain"] == "stepping_stones" and walk["distance_m"] != 0.0 and "stepped_off" in walk, walk
+    assert walk["video_note"] != "ok" or (attention_run / "walk.mp4").stat().st_size > 0, walk
     # `legged-rl eval --track KIND ...` walks the kinds named; an unknown one is one line, exit 2.
     out = attention_run / "track"
-    assert main(["eval", str(policy), "--track", "stepping_stones", "gaps", "--out", str(out)]) == 0
+    argv = ["eval", str(policy), "--track", "stepping_stones", "gaps", "--no-video", "--out", str(out)]
+    assert main(argv) == 0
     report = json.loads((out / "track_report.json").read_text())
     assert [w["terrain"] for w in report["tracks"]] == ["stepping_stones", "gaps"]
-    for walk in report["tracks"]:  # each walk filmed (the map weights drawn), or a note saying why not
-        assert walk["video_note"] != "ok" or (out / walk["video"]).stat().st_size > 0, walk
     assert main(["eval", str(policy), "--track", "lava", "--out", str(attention_run / "bad")]) == 2
     assert "unknown track types ['lava']" in capsys.readouterr().err
     # The map's robustness: the walk with a worse map; physics changes stay refused on a track.

@@ -202,8 +202,8 @@ def test_a_short_training_on_gaps_and_steps_raises_the_reward_and_the_estimate_i
         curve_mean(velocity[:5]) / curve_mean(zero[:5]),
         curve_mean(velocity[-5:]) / curve_mean(zero[-5:]),
     )
-    # Measured at this seed (2026-12-21): tracking term 0.028 -> 0.129, episode length 108 -> 326
-    # steps, velocity MSE over the zero predictor's 0.58 -> 0.33.
+    # Measured at this seed (2026-12-21, only-positive rewards): tracking term 0.034 -> 0.229, episode
+    # length 114 -> 375 steps, velocity MSE over the zero predictor's 0.59 -> 0.42.
     assert last < 0.5 and last < 0.75 * first, (first, last)
 
 
