@@ -55,24 +55,24 @@ class MapCaster:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(surface_z, hit), each (P,): the surface under each ray and whether it is within range
         (with the errors, if any)."""
-        surface, hit = self._cast(data, base_pos, base_quat, self.drift[:2])
+        xy = ray_xy(base_pos, base_quat, self.points)  # where the map says its points are
+        surface, hit = self._cast(data, xy + self.drift[:2], base_pos[2] + self.ray_start_m)
         if self.dropout > 0:
             hit = hit & (self.rng.random(hit.shape) >= self.dropout)
         if self.noise_m > 0:
             surface = surface + self.rng.uniform(-1.0, 1.0, surface.shape) * self.noise_m
         surface = surface + self.drift[2]
-        xy = ray_xy(base_pos, base_quat, self.points)  # where the map says its points are
         self.last_points = np.column_stack([xy, surface])
         self.last_hit = hit
         return surface, hit
 
     def _cast(
-        self, data: mujoco.MjData, base_pos: np.ndarray, base_quat: np.ndarray, offset_xy: np.ndarray
+        self, data: mujoco.MjData, rays_xy: np.ndarray, start_z: float
     ) -> tuple[np.ndarray, np.ndarray]:
+        """Each vertical ray from (x, y, start_z) of `rays_xy` (P, 2): (surface_z, hit)."""
         m = self.model
-        start_z = base_pos[2] + self.ray_start_m
         nearest = np.full(len(self.points), np.inf)
-        for k, (x, y) in enumerate(ray_xy(base_pos, base_quat, self.points) + offset_xy):
+        for k, (x, y) in enumerate(rays_xy):
             origin = np.array([x, y, start_z])
             for geom, hfield in zip(self.geoms, self.is_hfield, strict=True):
                 if hfield:
