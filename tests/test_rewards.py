@@ -132,6 +132,35 @@ def test_velocity_tracking_compares_the_command_with_the_base_frame_velocity() -
     assert bind("track_ang_vel_z", env, sigma=0.5)(env).tolist() == pytest.approx([math.exp(-0.5), 1.0])
 
 
+def test_velocity_progress_pays_speed_along_the_command_capped_and_nothing_for_standing() -> None:
+    identity = [1.0, 0.0, 0.0, 0.0]
+    env = _env(
+        commands=_velocity_command(
+            [0.5, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.3, 0.4, 0.0],
+            [0.0, 0.0, 0.0],
+        ),
+        # env 4 faces world +y: its world velocity (-0.2, 0.1) is (0.1, 0.2) in its own frame.
+        base_quat=T([identity] * 4 + [YAW90, identity], dtype=F64),
+        qvel=T(
+            [[0.25, 0.3, 0], [1.0, 0, 0], [0, 0, 0], [-1.0, 0, 0], [-0.2, 0.1, 0], [0.5, 0, 0]], dtype=F64
+        ),
+        root_dof=0,
+    )
+    # Half the commanded speed along it (the sideways 0.3 unpaid and unpunished); twice it, capped at
+    # 1; standing 0; backing off at twice it, -1; (0.1, 0.2) on (0.3, 0.4): 0.11 / 0.25. Under a zero
+    # command, the kernel: exp(-0.25 / 0.25).
+    expected = [0.5, 1.0, 0.0, -1.0, 0.44, math.exp(-1.0)]
+    assert bind("track_lin_vel_progress", env)(env).tolist() == pytest.approx(expected)
+    # A command just under min_speed counts as standing: the robot moving at 0.5 earns the kernel.
+    assert bind("track_lin_vel_progress", env, min_speed=0.6)(env)[0].item() == pytest.approx(
+        math.exp(-(0.25**2 + 0.3**2) / 0.25)
+    )
+
+
 def test_feet_air_time_pays_at_touchdown_by_the_air_time_beyond_its_target() -> None:
     # dt 0.1 s, target 0.25 s. Foot 0 swings for three steps and lands on the fourth; foot 1 stands.
     # At touchdown the clock reads 0.4 s (it counts the landing step): reward 0.4 - 0.25 = 0.15.

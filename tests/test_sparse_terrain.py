@@ -124,6 +124,21 @@ def test_stepping_stones_get_smaller_and_further_apart_with_difficulty() -> None
 # ----- balance beams, gaps, hurdles, high steps ---------------------------------------------------
 
 
+def test_pits_deepen_with_difficulty_from_gap_min_depth() -> None:
+    # 5 cm deep at difficulty 0 (a crack to stumble into), 1 m at 1, linear between; the solid tops
+    # and the pits' layout do not change. Unset (0), every pit is 1 m deep.
+    ramp = dataclasses.replace(FINE, gap_min_depth_m=0.05, stone_height_noise_m=0.0)
+    for kind in sorted(T.PIT_TYPES):
+        for difficulty, depth in [(0.0, 0.05), (0.5, 0.525), (1.0, 1.0)]:
+            assert T.pit_depth_m(difficulty, ramp) == pytest.approx(depth)
+            heights = TILE_FUNCTIONS[kind](difficulty, _rng(), N, ramp)
+            deep = TILE_FUNCTIONS[kind](difficulty, _rng(), N, dataclasses.replace(ramp, gap_min_depth_m=0.0))
+            assert heights.min() == pytest.approx(-depth)
+            np.testing.assert_array_equal(heights < -0.01, deep < -0.01)
+            np.testing.assert_array_equal(heights[heights > -0.01], deep[deep > -0.01])
+    assert T.pit_depth_m(0.0, FINE) == FINE.gap_depth_m
+
+
 def test_balance_beams_geometry_by_hand() -> None:
     assert [T.beam_width_m(d, FINE) for d in (0.0, 1.0)] == [0.6, 0.15]
     # Difficulty 1: 7 vertices (0.15 m top) centred on vertex 80, more every 40 vertices (1 m).
@@ -205,6 +220,9 @@ def test_high_steps_geometry_by_hand() -> None:
         ("stepping_stones", {"stone_min_gap_m": 0.0}, "stone_min_gap_m"),
         ("stepping_stones", {"gap_depth_m": 0.0}, "gap_depth_m"),
         ("stepping_stones", {"stone_height_noise_m": 1.5}, "stone_height_noise_m"),
+        ("stepping_stones", {"gap_min_depth_m": 1.5}, "gap_min_depth_m"),
+        ("gaps", {"gap_min_depth_m": -0.1}, "gap_min_depth_m"),
+        ("stepping_stones", {"gap_min_depth_m": 0.05, "stone_height_noise_m": 0.06}, "stone_height_noise_m"),
         ("stepping_stones", {"stone_max_side_m": float("nan")}, "stone_max_side_m"),
         ("balance_beams", {"beam_spacing_m": 0.5}, "beam_spacing_m"),
         ("balance_beams", {"beam_min_width_m": -0.1}, "beam_min_width_m"),

@@ -72,6 +72,10 @@ class TerrainConfig:
     """Stepping stones, balance beams, gaps: depth of the pits below the solid tops (at 0). Over twice
     the Go1-class quadruped's 0.43 m leg: a foot that misses cannot reach a bottom to push off, so a
     miss is a fall (a track counts a body sunk into a pit as a step off, `legged_rl/eval/track.py`)."""
+    gap_min_depth_m: float = 0.0
+    """Those pits' depth at difficulty 0, deepening linearly to `gap_depth_m` at difficulty 1 (a
+    curriculum that starts on cracks a foot can stumble into and climb out of); 0, the default, keeps
+    every pit `gap_depth_m` deep. Tracks and courses of `legged-rl eval --track` keep the default."""
     stone_max_side_m: float = 0.5
     """Stepping stones: side of the square stones' flat tops at difficulty 0 (wider than the
     Go1-class quadruped's 0.3 m stance: a stone holds both feet of a side, the gaps are cracks)."""

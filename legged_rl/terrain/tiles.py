@@ -11,11 +11,11 @@ Pyramid types (slopes, stairs) are 0 at the tile's edge and rise (`*_up`) or sin
 the platform, so neighbouring tiles meet at height 0; rough ground and blocks scatter around 0.
 
 Sparse types (stepping stones, balance beams, gaps, hurdles, high steps) stand on solid ground at 0;
-stones, beams and gaps sink everything else into pits `cfg.gap_depth_m` deep (too deep to stand in:
-a foot in one is a step off). Their features repeat outward from the platform in whole periods; a
-period that the tile's edge would cut is solid ground at 0, and so is the edge vertex, so tiles meet
-on solid ground and no gap is wider than its difficulty's (beams instead run to the tile's edge,
-where the next tile's beam goes on). Gaps, hurdles and high steps vary along x only (transverse to
+stones, beams and gaps sink everything else into pits `pit_depth_m` deep (by default 1 m, too deep to
+stand in: a foot in one is a step off; a curriculum may start them shallow). Their features repeat
+outward from the platform in whole periods; a period that the tile's edge would cut is solid ground
+at 0, and so is the edge vertex, so tiles meet on solid ground and no gap is wider than its
+difficulty's (beams instead run to the tile's edge, where the next tile's beam goes on). Gaps, hurdles and high steps vary along x only (transverse to
 a track's walk along +x), mirrored about the platform; beams run along x.
 
 Sizes are of what a foot meets, rounded to whole vertex spacings h = `cfg.horizontal_scale_m`: a
@@ -316,9 +316,15 @@ def high_step_height_m(difficulty: float, cfg: TerrainConfig) -> float:
     return round(float(_quantise(np.asarray(h), cfg)), 9)
 
 
-def _pit_depth_m(cfg: TerrainConfig) -> float:
+def pit_depth_m(difficulty: float, cfg: TerrainConfig) -> float:
+    """Depth of the pits below the solid tops at a difficulty: `gap_depth_m`, or rising to it from
+    `gap_min_depth_m` when that is set (> 0), rounded to the vertical scale."""
     _check_positive(cfg, "gap_depth_m")
-    return float(_quantise(np.asarray(-cfg.gap_depth_m), cfg))
+    depth = cfg.gap_depth_m
+    if cfg.gap_min_depth_m != 0.0:
+        _check_range(cfg, "gap_min_depth_m", "gap_depth_m")
+        depth = _lerp(cfg.gap_min_depth_m, cfg.gap_depth_m, _check_difficulty(difficulty))
+    return round(float(_quantise(np.asarray(depth), cfg)), 9)
 
 
 def stepping_stones(
@@ -339,10 +345,13 @@ def stepping_stones(
     nx, ny = shape
     _check_range(cfg, "stone_min_side_m", "stone_max_side_m")
     _check_range(cfg, "stone_min_gap_m", "stone_max_gap_m")
-    depth = _pit_depth_m(cfg)
+    depth = -pit_depth_m(difficulty, cfg)
     noise = cfg.stone_height_noise_m
-    if not (np.isfinite(noise) and 0 <= noise < cfg.gap_depth_m):
-        raise ValueError(f"stone_height_noise_m must be in [0, gap_depth_m), got {noise}")
+    shallowest = cfg.gap_min_depth_m or cfg.gap_depth_m
+    if not (np.isfinite(noise) and 0 <= noise < shallowest):
+        raise ValueError(
+            f"stone_height_noise_m must be in [0, the shallowest pit's {shallowest:g} m), got {noise}"
+        )
     gap = _opening_vertices(stone_gap_m(difficulty, cfg), cfg)
     period = _top_vertices(stone_side_m(difficulty, cfg), cfg) + gap
     x0 = nx // 2 + platform_half_cells(shape, cfg) + 1
@@ -376,7 +385,7 @@ def balance_beams(
         raise ValueError(
             f"beam_spacing_m ({cfg.beam_spacing_m}) must exceed beam_max_width_m ({cfg.beam_max_width_m})"
         )
-    depth = _pit_depth_m(cfg)
+    depth = -pit_depth_m(difficulty, cfg)
     width = _top_vertices(beam_width_m(difficulty, cfg), cfg)
     spacing = _cells_of(cfg.beam_spacing_m, cfg)
     iy = np.arange(ny)
@@ -398,7 +407,7 @@ def gaps(
     nx, _ = shape
     _check_range(cfg, "gap_min_width_m", "gap_max_width_m")
     _check_positive(cfg, "gap_spacing_m")
-    depth = _pit_depth_m(cfg)
+    depth = -pit_depth_m(difficulty, cfg)
     gap = _opening_vertices(gap_width_m(difficulty, cfg), cfg)
     phase, whole = _mirrored(nx, platform_half_cells(shape, cfg), gap + _top_vertices(cfg.gap_spacing_m, cfg))
     pit = whole & (phase < gap)
@@ -449,7 +458,7 @@ def high_steps(
 
 
 PIT_TYPES = frozenset({"stepping_stones", "balance_beams", "gaps"})
-"""The types with pits `gap_depth_m` deep: their solid ground is at 0 (stone tops within
+"""The types with pits `pit_depth_m` deep: their solid ground is at 0 (stone tops within
 +-`stone_height_noise_m`), nothing else of them lower."""
 
 TILE_FUNCTIONS: dict[str, TileFn] = {

@@ -23,6 +23,22 @@ def track_lin_vel_xy(env: LeggedEnv, *, sigma: float = 0.25) -> torch.Tensor:
 
 
 @reward_term(command="velocity", knobs={"sigma": "tracking_sigma"})
+def track_lin_vel_progress(env: LeggedEnv, *, sigma: float = 0.25, min_speed: float = 0.1) -> torch.Tensor:
+    # Progress along the commanded planar direction as a fraction of the commanded speed, capped at 1
+    # (Extreme Parkour's goal-velocity term, Cheng et al. 2023): standing earns 0 and backing off
+    # below 0, where the exp kernel above still pays exp(-|c|^2 / sigma) for standing (0.3 of its
+    # best at 0.55 m/s), a safe optimum for a policy that sees a gap ahead. Under a command slower
+    # than `min_speed` it pays the kernel for staying put.
+    command = env.commands.command[:, :2]
+    velocity = obs.base_lin_vel(env)[:, :2]
+    speed = command.norm(dim=-1)
+    moving = speed >= min_speed
+    progress = (velocity * command).sum(-1) / speed.clamp_min(min_speed).square()
+    still = torch.exp(-velocity.square().sum(-1) / sigma)
+    return torch.where(moving, progress.clamp(-1.0, 1.0), still)
+
+
+@reward_term(command="velocity", knobs={"sigma": "tracking_sigma"})
 def track_ang_vel_z(env: LeggedEnv, *, sigma: float = 0.25) -> torch.Tensor:
     # Follow the commanded yaw rate.
     err = (env.commands.command[:, 2] - obs.base_ang_vel(env)[:, 2]).square()
