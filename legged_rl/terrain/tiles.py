@@ -15,8 +15,9 @@ stones, beams and gaps sink everything else into pits `pit_depth_m` deep (by def
 stand in: a foot in one is a step off; a curriculum may start them shallow). Their features repeat
 outward from the platform in whole periods; a period that the tile's edge would cut is solid ground
 at 0, and so is the edge vertex, so tiles meet on solid ground and no gap is wider than its
-difficulty's (beams instead run to the tile's edge, where the next tile's beam goes on). Gaps, hurdles and high steps vary along x only (transverse to
-a track's walk along +x), mirrored about the platform; beams run along x.
+difficulty's (beams instead run to the tile's edge, where the next tile's beam goes on). Gaps,
+hurdles and high steps vary along x only (transverse to a track's walk along +x), mirrored about the
+platform; beams run along x.
 
 Sizes are of what a foot meets, rounded to whole vertex spacings h = `cfg.horizontal_scale_m`: a
 solid top L long spans round(L / h) spacings, so it has round(L / h) + 1 vertices; a pit opening G
