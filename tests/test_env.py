@@ -118,6 +118,16 @@ def test_timeout_is_not_a_termination() -> None:
     assert (env.episode_length_buf == 0).all(), "timed-out envs must be reset"
 
 
+def test_the_episode_log_names_the_termination_that_ended_it() -> None:
+    # A second term that fires at once (every foot is below 10 m) ends every episode, and the log
+    # gives it the ended share, not `fall`, which did not fire.
+    env = make_env(small_config("+task.terminations.stepped_into_gap={params:{below_m:10.0}}"))
+    _, _, done, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert (done == 1).all() and (extras["time_outs"] == 0).all()
+    assert extras["log"]["Episode_Termination/stepped_into_gap"] == 1.0
+    assert extras["log"]["Episode_Termination/fall"] == 0.0
+
+
 def test_fall_is_a_termination_not_a_timeout() -> None:
     env = make_env(small_config())
     assert env.robot_cfg.min_base_height_m > 0.0

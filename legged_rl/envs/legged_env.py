@@ -147,6 +147,8 @@ class LeggedEnv(VecEnv):
         """The termination terms by name: term(env) -> (num_envs,) bool; any one ends an episode."""
         self.terminations = torch.zeros(self.num_envs, dtype=torch.bool)
         """(num_envs,) bool: envs that terminated (fell or exploded) this step; reward terms read it."""
+        self.termination_flags: dict[str, torch.Tensor] = {}
+        """Each termination term's (num_envs,) bool flags at the last `terminated()`."""
         self.episode_sums = {k: torch.zeros(self.num_envs, dtype=torch.float64) for k in self.reward_weights}
         self.exploded_total = 0
         self.histories: dict[str, ObservationHistory] = {}
@@ -181,9 +183,11 @@ class LeggedEnv(VecEnv):
     def terminated(self) -> torch.Tensor:
         """(num_envs,) bool: where any of `task.terminations` fires (a fall, a tracking failure);
         time-outs are not terminations."""
+        # Each term's flags are kept for the episode log, which tells a fall from a step into a gap.
+        self.termination_flags = {name: term(self) for name, term in self.termination_terms.items()}
         done = torch.zeros(self.num_envs, dtype=torch.bool)
-        for term in self.termination_terms.values():
-            done |= term(self)
+        for fired in self.termination_flags.values():
+            done |= fired
         return done
 
     # ----- simulator state (torch views over the backend) -----
@@ -510,7 +514,9 @@ class LeggedEnv(VecEnv):
             f"Episode_Reward/{name}": (sums[ids] / self.task_cfg.episode_length_s).mean().item()
             for name, sums in self.episode_sums.items()
         }
-        log["Episode_Termination/fall"] = terminated[ids].float().mean().item()
+        # Per termination term, the share of the ended episodes it ended (time-outs end the rest).
+        for name, fired in self.termination_flags.items():
+            log[f"Episode_Termination/{name}"] = fired[ids].float().mean().item()
         log["Episode/length_s"] = (self.episode_length_buf[ids].double() * self.control_dt_s).mean().item()
         if self.terrain.curriculum is not None:
             log["Curriculum/terrain_level"] = self.terrain.curriculum.mean_level()
