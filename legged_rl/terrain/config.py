@@ -75,7 +75,8 @@ class TerrainConfig:
     gap_min_depth_m: float = 0.0
     """Those pits' depth at difficulty 0, deepening linearly to `gap_depth_m` at difficulty 1 (a
     curriculum that starts on cracks a foot can stumble into and climb out of); 0, the default, keeps
-    every pit `gap_depth_m` deep. Tracks and courses of `legged-rl eval --track` keep the default."""
+    every pit `gap_depth_m` deep. Tracks and courses of `legged-rl eval --track` build their own
+    terrain: a training config's value does not reach them."""
     stone_max_side_m: float = 0.5
     """Stepping stones: side of the square stones' flat tops at difficulty 0 (wider than the
     Go1-class quadruped's 0.3 m stance: a stone holds both feet of a side, the gaps are cracks)."""

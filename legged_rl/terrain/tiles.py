@@ -62,6 +62,12 @@ def _quantise(heights: np.ndarray, cfg: TerrainConfig) -> np.ndarray:
     return np.round(heights / cfg.vertical_scale_m) * cfg.vertical_scale_m
 
 
+def _quantised_m(height: float, cfg: TerrainConfig) -> float:
+    """One height as built: rounded to the vertical scale, then to the nanometre (so a report says
+    0.175, not 0.17500000000000002)."""
+    return round(float(_quantise(np.asarray(height), cfg)), 9)
+
+
 def _cells_of(length_m: float, cfg: TerrainConfig) -> int:
     """A length in whole vertex spacings (at least 1)."""
     return max(1, round(length_m / cfg.horizontal_scale_m))
@@ -305,16 +311,15 @@ def gap_width_m(difficulty: float, cfg: TerrainConfig) -> float:
 
 
 def hurdle_height_m(difficulty: float, cfg: TerrainConfig) -> float:
-    """Bar height, rounded to the vertical scale (every bar's top exactly level; to the nanometre, so
-    a report says 0.175, not 0.17500000000000002)."""
+    """Bar height, rounded to the vertical scale (every bar's top exactly level)."""
     h = _lerp(cfg.hurdle_min_height_m, cfg.hurdle_max_height_m, _check_difficulty(difficulty))
-    return round(float(_quantise(np.asarray(h), cfg)), 9)
+    return _quantised_m(h, cfg)
 
 
 def high_step_height_m(difficulty: float, cfg: TerrainConfig) -> float:
-    """Height of the step up onto the plateau, rounded to the vertical scale (and the nanometre)."""
+    """Height of the step up onto the plateau, rounded to the vertical scale."""
     h = _lerp(cfg.high_step_min_height_m, cfg.high_step_max_height_m, _check_difficulty(difficulty))
-    return round(float(_quantise(np.asarray(h), cfg)), 9)
+    return _quantised_m(h, cfg)
 
 
 def pit_depth_m(difficulty: float, cfg: TerrainConfig) -> float:
@@ -325,7 +330,7 @@ def pit_depth_m(difficulty: float, cfg: TerrainConfig) -> float:
     if cfg.gap_min_depth_m != 0.0:
         _check_range(cfg, "gap_min_depth_m", "gap_depth_m")
         depth = _lerp(cfg.gap_min_depth_m, cfg.gap_depth_m, _check_difficulty(difficulty))
-    return round(float(_quantise(np.asarray(depth), cfg)), 9)
+    return _quantised_m(depth, cfg)
 
 
 def stepping_stones(
